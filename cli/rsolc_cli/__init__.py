@@ -1,0 +1,1 @@
+"""The ``rsolc`` command line: thin commands over the rsolc library."""

@@ -1,0 +1,121 @@
+#include "rsolc/brdf.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "rsolc/parallel.hpp"
+
+namespace rsolc {
+
+BeardMaxwell BeardMaxwell::from_array(const double* p) {
+  BeardMaxwell m;
+  m.n = p[0];
+  m.k = p[1];
+  m.sigma = p[2];
+  m.psi = p[3];
+  m.omega = p[4];
+  m.B = p[5];
+  m.rho_d = p[6];
+  m.rho_v = p[7];
+  return m;
+}
+
+std::array<double, BeardMaxwell::kParameters> BeardMaxwell::to_array() const {
+  return {n, k, sigma, psi, omega, B, rho_d, rho_v};
+}
+
+double fresnel_reflectance(double cos_beta, double n, double k) {
+  using C = std::complex<double>;
+  const C index(n, k);
+  const C index2 = index * index;
+  const double sin2 = std::max(0.0, 1.0 - cos_beta * cos_beta);
+  const C w = std::sqrt(index2 - sin2);
+  const C rs = (cos_beta - w) / (cos_beta + w);
+  const C rp = (index2 * cos_beta - w) / (index2 * cos_beta + w);
+  return 0.5 * (std::norm(rs) + std::norm(rp));
+}
+
+PairTerms pair_terms(const BeardMaxwell& m, const Vec3& sun, const Vec3& obs) {
+  PairTerms pt;
+  const Vec3 sum = sun + obs;
+  const double sum_norm = sum.norm();
+  if (!(sum_norm > 0.0)) return pt;
+  const double beta = std::atan2((sun - obs).norm(), sum_norm);
+  pt.half = sum / sum_norm;
+  pt.fresnel = fresnel_reflectance(0.5 * sum_norm, m.n, m.k);
+  pt.shadow_exp = std::exp(-2.0 * beta / m.psi);
+  pt.valid = true;
+  return pt;
+}
+
+double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt,
+                            const Vec3& normal, double ci, double cr) {
+  const double q = (normal - pt.half).squaredNorm();
+  const double cos_n = 1.0 - 0.5 * q;
+  const double sin2_n = q - 0.25 * q * q;
+  const double theta_n = 2.0 * std::asin(0.5 * std::sqrt(q));
+  const double ratio = theta_n / m.omega;
+  const double shadow = (1.0 + ratio * pt.shadow_exp) / (1.0 + ratio);
+  const double specular = pt.fresnel * m.B * shadow * cos_n /
+                          (4.0 * (m.sigma * m.sigma * cos_n * cos_n + sin2_n));
+  return specular + (m.rho_d + m.rho_v / (ci + cr)) * ci * cr;
+}
+
+double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun,
+                     const Vec3& obs) {
+  const double ci = normal.dot(sun);
+  const double cr = normal.dot(obs);
+  if (!(ci > 0.0 && cr > 0.0)) return 0.0;
+  const PairTerms pt = pair_terms(m, sun, obs);
+  if (!pt.valid) return 0.0;
+  return weighted_reflectance(m, pt, normal, ci, cr) / (ci * cr);
+}
+
+void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals,
+                         const double* sun, const double* obs, std::size_t n,
+                         double* out, int threads) {
+  parallel_for(
+      n, threads,
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+          const double* nr = normals.row(i);
+          out[i] = beard_maxwell(m, Vec3(nr[0], nr[1], nr[2]),
+                                 Vec3(sun[3 * i], sun[3 * i + 1], sun[3 * i + 2]),
+                                 Vec3(obs[3 * i], obs[3 * i + 1], obs[3 * i + 2]));
+        }
+      },
+      256);
+}
+
+void brdf_residual(const double* params, std::size_t n_sets, const double* sun,
+                   const double* obs, const double* measured,
+                   const double* weights, std::size_t n_meas,
+                   ResidualSpace space, double* out, int threads) {
+  const Vec3 normal(0.0, 0.0, 1.0);
+  // Measured values in the residual's space, computed once for all sets.
+  std::vector<double> target(n_meas);
+  for (std::size_t v = 0; v < n_meas; ++v)
+    target[v] = space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor))
+                                            : measured[v];
+  parallel_for(
+      n_sets, threads,
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t p = begin; p < end; ++p) {
+          const BeardMaxwell m = BeardMaxwell::from_array(params + 8 * p);
+          double total = 0.0;
+          for (std::size_t v = 0; v < n_meas; ++v) {
+            double model = beard_maxwell(
+                m, normal, Vec3(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]),
+                Vec3(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]));
+            if (space == ResidualSpace::log) model = std::log(std::max(model, kLogFloor));
+            const double d = target[v] - model;
+            total += (weights ? weights[v] : 1.0) * d * d;
+          }
+          out[p] = total;
+        }
+      },
+      1);
+}
+
+}  // namespace rsolc

@@ -1,0 +1,137 @@
+"""Beard–Maxwell materials and the material table (docs/physics.md §1)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import astuple, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc.config import Field, load_toml, validate_table
+from rsolc.errors import InputError
+
+PARAMETER_NAMES: tuple[str, ...] = ("n", "k", "sigma", "psi", "omega", "B", "rho_d", "rho_v")
+
+# Physical validity, not fit bounds: a fit may use narrower ones.
+_FIELDS = (
+    Field("n", minimum=0.0, exclusive_minimum=True),
+    Field("k", minimum=0.0),
+    Field("sigma", minimum=0.0, exclusive_minimum=True),
+    Field("psi", minimum=0.0, exclusive_minimum=True, unit="rad"),
+    Field("omega", minimum=0.0, exclusive_minimum=True, unit="rad"),
+    Field("B", minimum=0.0),
+    Field("rho_d", minimum=0.0, unit="sr^-1"),
+    Field("rho_v", minimum=0.0, unit="sr^-1"),
+)
+
+
+@dataclass(frozen=True)
+class BeardMaxwell:
+    """The eight Beard–Maxwell parameters of one material (paper Eq. 7)."""
+
+    n: float
+    k: float
+    sigma: float
+    psi: float
+    omega: float
+    B: float
+    rho_d: float
+    rho_v: float
+
+    def to_array(self) -> NDArray[np.float64]:
+        """The parameters in the engine's order, shape (8,)."""
+        return np.array(astuple(self), dtype=np.float64)
+
+    @classmethod
+    def from_mapping(
+        cls, data: dict[str, Any], where: str, path: str | Path | None = None
+    ) -> BeardMaxwell:
+        """Validate a mapping holding the eight keys (extra keys are kept out)."""
+        values = validate_table(
+            {k: v for k, v in data.items() if k in PARAMETER_NAMES}, where, _FIELDS, path
+        )
+        return cls(**values)
+
+
+@dataclass(frozen=True)
+class MaterialTable:
+    """Named materials; a mesh's ``usemtl`` names index into it."""
+
+    names: tuple[str, ...]
+    materials: tuple[BeardMaxwell, ...]
+    sources: tuple[str, ...]
+
+    def parameters(self) -> NDArray[np.float64]:
+        """All parameters, shape (M, 8), rows in ``names`` order."""
+        return np.stack([m.to_array() for m in self.materials])
+
+    def index(self, name: str) -> int:
+        """Row of a material, or an InputError naming the known ones."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            known = ", ".join(self.names)
+            raise InputError(f"unknown material {name!r}; known: {known}") from None
+
+
+def load_material_table(path: str | Path) -> MaterialTable:
+    """Read a material table.
+
+    Each ``[materials.NAME]`` table holds the eight parameters, or ``file =
+    "x.json"``: a JSON file written by ``rsolc fit-brdf`` (relative to the
+    table), whose eight keys are used.
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file.
+
+    Returns
+    -------
+    MaterialTable
+    """
+    p = Path(path)
+    doc = load_toml(p)
+    mats = doc.get("materials")
+    if not isinstance(mats, dict) or not mats:
+        raise InputError("expected at least one [materials.NAME] table", path=p, key="materials")
+    names, materials, sources = [], [], []
+    for name, entry in mats.items():
+        where = f"materials.{name}"
+        if not isinstance(entry, dict):
+            raise InputError("expected a table", path=p, key=where)
+        if "file" in entry:
+            extra = set(entry) - {"file", "source"}
+            if extra:
+                raise InputError(
+                    f"a material given by file takes no other parameters, got {sorted(extra)}",
+                    path=p,
+                    key=where,
+                )
+            json_path = (p.parent / str(entry["file"])).resolve()
+            data = _read_json(json_path)
+            materials.append(BeardMaxwell.from_mapping(data, name, json_path))
+            sources.append(str(entry.get("source", json_path.name)))
+        else:
+            validate_table(entry, where, _FIELDS, p, allow_extra=("source",))
+            materials.append(BeardMaxwell.from_mapping(entry, where, p))
+            sources.append(str(entry.get("source", "")))
+        names.append(name)
+    return MaterialTable(tuple(names), tuple(materials), tuple(sources))
+
+
+def _read_json(path: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"cannot read material file: {exc.strerror}", path=path) from None
+    except json.JSONDecodeError as exc:
+        raise InputError(
+            f"invalid JSON: {exc.msg}", path=path, line=exc.lineno, column=exc.colno
+        ) from None
+    if not isinstance(data, dict):
+        raise InputError("expected a JSON object with the eight parameters", path=path)
+    return data
