@@ -42,7 +42,9 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
-    model = load_satellite(data_path(DEFAULT_MESH), load_material_table(data_path(DEFAULT_MATERIALS)))
+    model = load_satellite(
+        data_path(DEFAULT_MESH), load_material_table(data_path(DEFAULT_MATERIALS))
+    )
     params = model.materials.parameters()
     rng = np.random.default_rng(1)
     n = args.samples * args.curves
@@ -77,7 +79,7 @@ def main() -> None:
         "ratio": rate_engine / rate_ref,
         "max_relative_difference": rel,
         "threads": args.threads or _core.default_threads(),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.processor() or platform.platform()}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
     }
     if args.json:
         print(json.dumps(result, indent=2))

@@ -51,11 +51,11 @@ SCRIPT = "scripts/build_cubesat.py"
 
 # Geometry in integer units of 0.1 mm (1 unit = 1e-4 m).
 UNIT_M = 1e-4
-HALF_W = 500    # half the 0.10 m side (x, y)
-HALF_L = 850    # half the 0.17 m length (z)
-RAIL = 85       # 8.5 mm rail strip along each long edge (CubeSat standard rail width)
-MARGIN = 100    # 10 mm aluminium margin at each end of the long faces
-CELL_ROWS = 1   # rows of cell rectangles along z in the 83 x 150 mm cell area
+HALF_W = 500  # half the 0.10 m side (x, y)
+HALF_L = 850  # half the 0.17 m length (z)
+RAIL = 85  # 8.5 mm rail strip along each long edge (CubeSat standard rail width)
+MARGIN = 100  # 10 mm aluminium margin at each end of the long faces
+CELL_ROWS = 1  # rows of cell rectangles along z in the 83 x 150 mm cell area
 PATCH_HALF = 250  # the GPS patch is 50 x 50 mm, centred on the +z plate
 
 SOLAR = "solar_panel"
@@ -101,17 +101,23 @@ def _dot(a, b):
 
 def _long_face_material(u_lo, u_hi, v_lo, v_hi):
     """Material of a grid cell on a long face (u across, v = z along)."""
-    in_cells_u = -HALF_W + RAIL <= u_lo and u_hi <= HALF_W - RAIL
-    in_cells_v = -HALF_L + MARGIN <= v_lo and v_hi <= HALF_L - MARGIN
+    in_cells_u = u_lo >= -HALF_W + RAIL and u_hi <= HALF_W - RAIL
+    in_cells_v = v_lo >= -HALF_L + MARGIN and v_hi <= HALF_L - MARGIN
     return SOLAR if (in_cells_u and in_cells_v) else ALUMINUM
 
 
 def _end_plate_material(has_patch):
     def material(u_lo, u_hi, v_lo, v_hi):
-        if has_patch and -PATCH_HALF <= u_lo and u_hi <= PATCH_HALF \
-                and -PATCH_HALF <= v_lo and v_hi <= PATCH_HALF:
+        if (
+            has_patch
+            and u_lo >= -PATCH_HALF
+            and u_hi <= PATCH_HALF
+            and v_lo >= -PATCH_HALF
+            and v_hi <= PATCH_HALF
+        ):
             return WHITE
         return ALUMINUM
+
     return material
 
 
@@ -136,10 +142,30 @@ def faces():
         eu = _cross(ez, n)  # eu x ez = n
         origin = (n[0] * HALF_W, n[1] * HALF_W, 0)
         out.append((label, n, origin, eu, ez, across, v_long, _long_face_material))
-    out.append(("+z", (0, 0, 1), (0, 0, HALF_L), (1, 0, 0), (0, 1, 0), across, across,
-                _end_plate_material(True)))
-    out.append(("-z", (0, 0, -1), (0, 0, -HALF_L), (0, 1, 0), (1, 0, 0), across, across,
-                _end_plate_material(False)))
+    out.append(
+        (
+            "+z",
+            (0, 0, 1),
+            (0, 0, HALF_L),
+            (1, 0, 0),
+            (0, 1, 0),
+            across,
+            across,
+            _end_plate_material(True),
+        )
+    )
+    out.append(
+        (
+            "-z",
+            (0, 0, -1),
+            (0, 0, -HALF_L),
+            (0, 1, 0),
+            (1, 0, 0),
+            across,
+            across,
+            _end_plate_material(False),
+        )
+    )
     return out
 
 
@@ -161,7 +187,7 @@ def build():
             for i in range(len(ub) - 1):
                 mat = material(ub[i], ub[i + 1], vb[j], vb[j + 1])
 
-                def pt(u, v):
+                def pt(u, v, o=o, eu=eu, ev=ev):
                     return tuple(o[k] + u * eu[k] + v * ev[k] for k in range(3))
 
                 p00 = vid(pt(ub[i], vb[j]))
@@ -190,7 +216,7 @@ def check(vertices, tris):
         for e in ((a, b), (b, c), (c, a)):
             _require(e not in directed, "edge used twice in the same direction")
             directed[e] = True
-    for (a, b) in directed:
+    for a, b in directed:
         _require((b, a) in directed, "open edge (mesh not closed / T-junction)")
     n_edges = len(directed) // 2
     euler = len(vertices) - n_edges + len(tris)
@@ -279,10 +305,14 @@ def render(vertices, tris):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     default_out = Path(__file__).resolve().parent.parent / "data" / "meshes"
-    ap.add_argument("--out-dir", type=Path, default=default_out,
-                    help=f"output folder (default: {default_out})")
-    ap.add_argument("--check", action="store_true",
-                    help="do not write; exit 1 if the files on disk differ from what the script makes")
+    ap.add_argument(
+        "--out-dir", type=Path, default=default_out, help=f"output folder (default: {default_out})"
+    )
+    ap.add_argument(
+        "--check",
+        action="store_true",
+        help="do not write; exit 1 if the files on disk differ from what the script makes",
+    )
     args = ap.parse_args(argv)
 
     vertices, tris = build()
@@ -291,8 +321,11 @@ def main(argv=None):
     targets = {args.out_dir / f"{NAME}.obj": obj, args.out_dir / f"{NAME}.mtl": mtl}
 
     if args.check:
-        stale = [p for p, text in targets.items()
-                 if not p.is_file() or p.read_text(encoding="utf-8") != text]
+        stale = [
+            p
+            for p, text in targets.items()
+            if not p.is_file() or p.read_text(encoding="utf-8") != text
+        ]
         for p in stale:
             print(f"out of date: {p}", file=sys.stderr)
         return 1 if stale else 0

@@ -34,7 +34,7 @@ vpy=.venv/bin/python
 stamp=.venv/.rsolc-installed
 extras=""
 [ "$want_tests" = 1 ] && extras="[test,dev]"
-inputs=$( (find cpp python cli -type f -not -name '*.pyc' | LC_ALL=C sort | xargs sha256sum;
+inputs=$( (find cpp python cli data -type f -not -name '*.pyc' | LC_ALL=C sort | xargs sha256sum;
            sha256sum pyproject.toml CMakeLists.txt; echo "$extras") | sha256sum | cut -c1-32)
 if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$inputs" ]; then
   echo "setup: installing Python dependencies and building rsolc"

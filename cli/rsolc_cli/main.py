@@ -29,10 +29,21 @@ def cli() -> None:
 
 
 @cli.command()
-@click.option("--curves", "-n", default=4, show_default=True, type=click.IntRange(1, 10_000),
-              help="Number of curves (cycling through the four classes).")
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(0),
-              help="Seed; curve i's draws depend only on (seed, i).")
+@click.option(
+    "--curves",
+    "-n",
+    default=4,
+    show_default=True,
+    type=click.IntRange(1, 10_000),
+    help="Number of curves (cycling through the four classes).",
+)
+@click.option(
+    "--seed",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Seed; curve i's draws depend only on (seed, i).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
 def demo(curves: int, seed: int, as_json: bool) -> None:
     """Simulate a few curves of the shipped CubeSat and summarise them.
@@ -50,8 +61,10 @@ def demo(curves: int, seed: int, as_json: bool) -> None:
     if as_json:
         click.echo(json.dumps([r.as_dict() for r in rows], indent=2))
         return
-    header = f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}" \
-             f"{'peak SNR':>10}{'med DC':>9}{'mag min':>9}{'mag max':>9}"
+    header = (
+        f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
+        f"{'peak SNR':>10}{'med DC':>9}{'mag min':>9}{'mag max':>9}"
+    )
     click.echo(header)
     for r in rows:
         click.echo(
@@ -63,15 +76,27 @@ def demo(curves: int, seed: int, as_json: bool) -> None:
 
 @cli.command("mesh-info")
 @click.argument("mesh", type=click.Path(dir_okay=False))
-@click.option("--materials", "-m", type=click.Path(dir_okay=False), default=None,
-              help="Material table (default: the shipped one).")
-@click.option("--scale", default=1.0, show_default=True, type=float,
-              help="File units to metres (0.001 for millimetres).")
-@click.option("--default-material", default=None,
-              help="Material for faces that name none (STL, PLY).")
+@click.option(
+    "--materials",
+    "-m",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Material table (default: the shipped one).",
+)
+@click.option(
+    "--scale",
+    default=1.0,
+    show_default=True,
+    type=float,
+    help="File units to metres (0.001 for millimetres).",
+)
+@click.option(
+    "--default-material", default=None, help="Material for faces that name none (STL, PLY)."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print as JSON.")
-def mesh_info(mesh: str, materials: str | None, scale: float, default_material: str | None,
-              as_json: bool) -> None:
+def mesh_info(
+    mesh: str, materials: str | None, scale: float, default_material: str | None, as_json: bool
+) -> None:
     """Load a mesh against a material table and report its facets.
 
     \b
@@ -81,8 +106,12 @@ def mesh_info(mesh: str, materials: str | None, scale: float, default_material: 
     from rsolc.model import load_satellite
     from rsolc.paths import DEFAULT_MATERIALS, data_path
 
-    model = load_satellite(mesh, materials or data_path(DEFAULT_MATERIALS), scale=scale,
-                           default_material=default_material)
+    model = load_satellite(
+        mesh,
+        materials or data_path(DEFAULT_MATERIALS),
+        scale=scale,
+        default_material=default_material,
+    )
     info: dict[str, Any] = {
         "mesh": mesh,
         "facets": model.n_facets,
@@ -93,8 +122,10 @@ def mesh_info(mesh: str, materials: str | None, scale: float, default_material: 
     if as_json:
         click.echo(json.dumps(info, indent=2))
         return
-    click.echo(f"{mesh}: {info['facets']} facets ({info['dropped_faces']} zero-area dropped), "
-               f"{info['total_area_m2']:.6f} m^2")
+    click.echo(
+        f"{mesh}: {info['facets']} facets ({info['dropped_faces']} zero-area dropped), "
+        f"{info['total_area_m2']:.6f} m^2"
+    )
     for name, area in info["area_m2"].items():
         click.echo(f"  {name:<16}{area:.6f} m^2")
 

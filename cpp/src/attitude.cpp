@@ -1,8 +1,8 @@
 #include "rsolc/attitude.hpp"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <Eigen/Geometry>
 
 namespace rsolc {
 
@@ -42,8 +42,7 @@ double stab_angle(const Maneuver& m, double t) {
     const double a = std::log(2.0) / m.half_life_s;
     const double b = 2.0 * kPi / m.period_s;
     const double e = std::exp(-a * t);
-    return m.omega0_rad_s * (e * (b * std::sin(b * t) - a * std::cos(b * t)) + a) /
-           (a * a + b * b);
+    return m.omega0_rad_s * (e * (b * std::sin(b * t) - a * std::cos(b * t)) + a) / (a * a + b * b);
   }
   if (m.alpha_rad_s2 == 0.0) return m.omega0_rad_s * t;
   const double t_stop = m.omega0_rad_s / m.alpha_rad_s2;
@@ -60,9 +59,7 @@ ManeuverKind maneuver_kind_from_name(const std::string& name) {
   throw InvalidArgument("unknown maneuver kind '" + name + "'; expected one of " + known);
 }
 
-const char* maneuver_kind_name(ManeuverKind kind) {
-  return kNames[static_cast<int>(kind)];
-}
+const char* maneuver_kind_name(ManeuverKind kind) { return kNames[static_cast<int>(kind)]; }
 
 void Maneuver::validate() const {
   require(std::isfinite(omega0_rad_s) && omega0_rad_s >= 0.0,

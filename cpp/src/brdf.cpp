@@ -49,21 +49,20 @@ PairTerms pair_terms(const BeardMaxwell& m, const Vec3& sun, const Vec3& obs) {
   return pt;
 }
 
-double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt,
-                            const Vec3& normal, double ci, double cr) {
+double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt, const Vec3& normal,
+                            double ci, double cr) {
   const double q = (normal - pt.half).squaredNorm();
   const double cos_n = 1.0 - 0.5 * q;
   const double sin2_n = q - 0.25 * q * q;
   const double theta_n = 2.0 * std::asin(0.5 * std::sqrt(q));
   const double ratio = theta_n / m.omega;
   const double shadow = (1.0 + ratio * pt.shadow_exp) / (1.0 + ratio);
-  const double specular = pt.fresnel * m.B * shadow * cos_n /
-                          (4.0 * (m.sigma * m.sigma * cos_n * cos_n + sin2_n));
+  const double specular =
+      pt.fresnel * m.B * shadow * cos_n / (4.0 * (m.sigma * m.sigma * cos_n * cos_n + sin2_n));
   return specular + (m.rho_d + m.rho_v / (ci + cr)) * ci * cr;
 }
 
-double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun,
-                     const Vec3& obs) {
+double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun, const Vec3& obs) {
   const double ci = normal.dot(sun);
   const double cr = normal.dot(obs);
   if (!(ci > 0.0 && cr > 0.0)) return 0.0;
@@ -72,9 +71,8 @@ double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun,
   return weighted_reflectance(m, pt, normal, ci, cr) / (ci * cr);
 }
 
-void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals,
-                         const double* sun, const double* obs, std::size_t n,
-                         double* out, int threads) {
+void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals, const double* sun,
+                         const double* obs, std::size_t n, double* out, int threads) {
   parallel_for(
       n, threads,
       [&](std::size_t begin, std::size_t end) {
@@ -88,16 +86,15 @@ void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals,
       256);
 }
 
-void brdf_residual(const double* params, std::size_t n_sets, const double* sun,
-                   const double* obs, const double* measured,
-                   const double* weights, std::size_t n_meas,
+void brdf_residual(const double* params, std::size_t n_sets, const double* sun, const double* obs,
+                   const double* measured, const double* weights, std::size_t n_meas,
                    ResidualSpace space, double* out, int threads) {
   const Vec3 normal(0.0, 0.0, 1.0);
   // Measured values in the residual's space, computed once for all sets.
   std::vector<double> target(n_meas);
   for (std::size_t v = 0; v < n_meas; ++v)
-    target[v] = space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor))
-                                            : measured[v];
+    target[v] =
+        space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor)) : measured[v];
   parallel_for(
       n_sets, threads,
       [&](std::size_t begin, std::size_t end) {
@@ -105,9 +102,9 @@ void brdf_residual(const double* params, std::size_t n_sets, const double* sun,
           const BeardMaxwell m = BeardMaxwell::from_array(params + 8 * p);
           double total = 0.0;
           for (std::size_t v = 0; v < n_meas; ++v) {
-            double model = beard_maxwell(
-                m, normal, Vec3(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]),
-                Vec3(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]));
+            double model =
+                beard_maxwell(m, normal, Vec3(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]),
+                              Vec3(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]));
             if (space == ResidualSpace::log) model = std::log(std::max(model, kLogFloor));
             const double d = target[v] - model;
             total += (weights ? weights[v] : 1.0) * d * d;

@@ -10,22 +10,19 @@
 
 namespace rsolc {
 
-FacetTable::FacetTable(const double* normals, const double* areas,
-                       const int* material, std::size_t n_facets,
-                       std::size_t n_materials) {
+FacetTable::FacetTable(const double* normals, const double* areas, const int* material,
+                       std::size_t n_facets, std::size_t n_materials) {
   require(n_materials > 0, "a mesh needs at least one material");
   std::vector<std::size_t> order(n_facets);
   std::iota(order.begin(), order.end(), std::size_t{0});
   for (std::size_t j = 0; j < n_facets; ++j)
     require(material[j] >= 0 && static_cast<std::size_t>(material[j]) < n_materials,
-            "facet " + std::to_string(j) + " has material index " +
-                std::to_string(material[j]) + ", expected 0.." +
-                std::to_string(n_materials - 1));
+            "facet " + std::to_string(j) + " has material index " + std::to_string(material[j]) +
+                ", expected 0.." + std::to_string(n_materials - 1));
   // Stable, so facets keep their file order within a material and sums are
   // reproducible.
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return material[a] < material[b];
-  });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return material[a] < material[b]; });
   nx_.resize(n_facets);
   ny_.resize(n_facets);
   nz_.resize(n_facets);
@@ -110,8 +107,8 @@ void reflected_intensity(const FacetTable& facets, const KernelBatch& batch,
           const Vec3 o(op[0], op[1], op[2]);
           double intensity = 0.0, projected = 0.0;
           for (std::size_t mi = 0; mi < n_mat; ++mi) {
-            const GroupSums g = sample_group(facets, facets.group_begin(mi),
-                                             facets.group_end(mi), mats[mi], s, o);
+            const GroupSums g =
+                sample_group(facets, facets.group_begin(mi), facets.group_end(mi), mats[mi], s, o);
             intensity += g.intensity;
             projected += g.projected;
             if (out.material_area) out.material_area[idx * n_mat + mi] = g.area;

@@ -31,9 +31,9 @@ double CounterRng::normal(std::uint64_t j) const {
 }
 
 void digital_counts(const double* mean, const double* variance, std::size_t n_curves,
-                    std::size_t n_samples, std::uint64_t seed,
-                    std::uint64_t first_curve_index, double full_well_e, int adc_bits,
-                    double* signal_e, std::int64_t* counts, int threads) {
+                    std::size_t n_samples, std::uint64_t seed, std::uint64_t first_curve_index,
+                    double full_well_e, int adc_bits, double* signal_e, std::int64_t* counts,
+                    int threads) {
   require(full_well_e > 0.0, "full_well_e must be > 0");
   require(adc_bits >= 1 && adc_bits <= 32, "adc_bits must be in 1..32");
   const double levels = std::ldexp(1.0, adc_bits);

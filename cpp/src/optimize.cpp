@@ -46,11 +46,9 @@ RefineResult refine_praxis(const std::function<double(const double*)>& f,
   };
   using Obj = decltype(objective);
   nlopt::opt opt(nlopt::LN_PRAXIS, static_cast<unsigned>(n));
-  opt.set_min_objective(
-      [](const std::vector<double>& u, std::vector<double>&, void* data) {
-        return (*static_cast<Obj*>(data))(u);
-      },
-      &objective);
+  opt.set_min_objective([](const std::vector<double>& u, std::vector<double>&,
+                           void* data) { return (*static_cast<Obj*>(data))(u); },
+                        &objective);
   opt.set_xtol_rel(options.xtol_rel);
   opt.set_ftol_rel(options.ftol_rel);
   opt.set_maxeval(options.max_evaluations);
@@ -76,12 +74,11 @@ RefineResult refine_praxis(const std::function<double(const double*)>& f,
   return result;
 }
 
-RefineResult refine_beard_maxwell(const std::vector<double>& x0,
-                                  const std::vector<double>& lower,
+RefineResult refine_beard_maxwell(const std::vector<double>& x0, const std::vector<double>& lower,
                                   const std::vector<double>& upper, const double* sun,
-                                  const double* obs, const double* measured,
-                                  const double* weights, std::size_t n_meas,
-                                  ResidualSpace space, const RefineOptions& options) {
+                                  const double* obs, const double* measured, const double* weights,
+                                  std::size_t n_meas, ResidualSpace space,
+                                  const RefineOptions& options) {
   require(x0.size() == BeardMaxwell::kParameters,
           "a Beard–Maxwell parameter set has 8 entries, got " + std::to_string(x0.size()));
   auto f = [&](const double* p) {

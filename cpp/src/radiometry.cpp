@@ -14,7 +14,7 @@ using namespace constants;
 
 namespace {
 
-constexpr int kQuadrature = 16;       // nodes per panel
+constexpr int kQuadrature = 16;         // nodes per panel
 constexpr double kPanelWidth = 100e-9;  // m; panels of at most this width
 
 // Gauss–Legendre nodes and weights on [-1, 1] by Newton iteration on P_n.
@@ -80,8 +80,7 @@ void Telescope::validate() const {
 
 void Atmosphere::validate() const {
   check_positive(r0_zenith_m, "r0_zenith_m");
-  require(std::isfinite(sky_brightness_mag_arcsec2),
-          "sky_brightness_mag_arcsec2 must be finite");
+  require(std::isfinite(sky_brightness_mag_arcsec2), "sky_brightness_mag_arcsec2 must be finite");
   check_unit(zenith_transmittance, "zenith_transmittance");
   check_positive(t_sun_k, "t_sun_k");
 }
@@ -99,9 +98,9 @@ double band_solar_irradiance(double lambda_lo_m, double lambda_hi_m, double t_su
     double sum = 0.0;
     for (int i = 0; i < kQuadrature; ++i) {
       const double lam = mid + 0.5 * width * gl.x[i];
-      const double planck = 2.0 * pi * h_planck * c_light * c_light /
-                            (std::pow(lam, 5) *
-                             std::expm1(h_planck * c_light / (lam * k_boltzmann * t_sun_k)));
+      const double planck =
+          2.0 * pi * h_planck * c_light * c_light /
+          (std::pow(lam, 5) * std::expm1(h_planck * c_light / (lam * k_boltzmann * t_sun_k)));
       sum += gl.w[i] * planck;
     }
     total += 0.5 * width * sum;
@@ -139,8 +138,8 @@ double sky_electron_rate(const Telescope& tel, const Atmosphere& atm) {
   const double l_sky = m_orbit * photon * arcsec_per_rad * arcsec_per_rad *
                        std::pow(10.0, -0.4 * (atm.sky_brightness_mag_arcsec2 - sun_magnitude));
   const double f_number = tel.focal_length_m / tel.aperture_m;
-  return l_sky * pi * tel.optical_transmittance * tel.quantum_efficiency *
-         tel.pixel_pitch_m * tel.pixel_pitch_m / (1.0 + 4.0 * f_number * f_number);
+  return l_sky * pi * tel.optical_transmittance * tel.quantum_efficiency * tel.pixel_pitch_m *
+         tel.pixel_pitch_m / (1.0 + 4.0 * f_number * f_number);
 }
 
 void expected_signal(const SignalInputs& in, const Telescope& tel, const Atmosphere& atm,
@@ -150,8 +149,8 @@ void expected_signal(const SignalInputs& in, const Telescope& tel, const Atmosph
   const double m_orbit = band_solar_irradiance(tel.lambda_lo_m, tel.lambda_hi_m, atm.t_sun_k);
   const double lam = tel.mean_wavelength_m();
   const double photon = lam / (h_planck * c_light);
-  const double collect = tel.optical_transmittance * pi * tel.aperture_m * tel.aperture_m /
-                         4.0 * photon * tel.quantum_efficiency;
+  const double collect = tel.optical_transmittance * pi * tel.aperture_m * tel.aperture_m / 4.0 *
+                         photon * tel.quantum_efficiency;
   const double q_sky = sky_electron_rate(tel, atm);
   const double ifov = ifov_rad(tel.pixel_pitch_m, tel.focal_length_m);
   const double r0_scale = std::pow(lam / 500e-9, 1.2);
@@ -164,12 +163,11 @@ void expected_signal(const SignalInputs& in, const Telescope& tel, const Atmosph
         for (std::size_t i = begin; i < end; ++i) {
           const double range = in.range_m[i];
           const double zenith = in.zenith_rad[i];
-          const double q_so = m_orbit * in.illumination[i] * in.intensity[i] /
-                              (range * range) *
-                              atmospheric_transmittance(zenith, atm.zenith_transmittance) *
-                              collect;
+          const double q_so = m_orbit * in.illumination[i] * in.intensity[i] / (range * range) *
+                              atmospheric_transmittance(zenith, atm.zenith_transmittance) * collect;
           const double r0 = fried_parameter(atm.r0_zenith_m, zenith) * r0_scale;
-          const double width = std::sqrt(in.projected_area_m2[i]) / (range * ifov) + lam / (r0 * ifov);
+          const double width =
+              std::sqrt(in.projected_area_m2[i]) / (range * ifov) + lam / (r0 * ifov);
           const double m0 = width * width;
           const double m = m0 + width * in.angular_rate_rad_s[i] * t / ifov;
           const double m_dl = tel.transect_width_px * m / width;

@@ -8,25 +8,27 @@ void bind_lightcurve(py::module_& m) {
   m.def(
       "reflected_intensity",
       [](const py::array& normals, const py::array& areas, const py::array& material_index,
-         const py::array& materials, const py::array& sun, const py::array& observer,
-         int threads) {
+         const py::array& materials, const py::array& sun, const py::array& observer, int threads) {
         auto nr = array_arg<double>(normals, "normals", {-1, 3}, "(F, 3)");
         const py::ssize_t f = nr.shape(0);
         auto ar = array_arg<double>(areas, "areas", {f}, "(F,) like normals");
-        auto mi = array_arg<std::int32_t>(material_index, "material_index", {f},
-                                          "(F,) like normals");
+        auto mi =
+            array_arg<std::int32_t>(material_index, "material_index", {f}, "(F,) like normals");
         const auto mat_obj = py::reinterpret_borrow<py::array>(materials);
         const bool batched_mat = mat_obj.ndim() == 3;
-        auto mt = batched_mat ? array_arg<double>(materials, "materials", {-1, -1, 8}, "(M, 8) or (P, M, 8)")
-                              : array_arg<double>(materials, "materials", {-1, 8}, "(M, 8) or (P, M, 8)");
+        auto mt =
+            batched_mat
+                ? array_arg<double>(materials, "materials", {-1, -1, 8}, "(M, 8) or (P, M, 8)")
+                : array_arg<double>(materials, "materials", {-1, 8}, "(M, 8) or (P, M, 8)");
         const py::ssize_t n_mat = mt.shape(batched_mat ? 1 : 0);
         const auto sun_obj = py::reinterpret_borrow<py::array>(sun);
         const bool batched_geo = sun_obj.ndim() == 3;
         auto s = batched_geo ? array_arg<double>(sun, "sun", {-1, -1, 3}, "(N, 3) or (P, N, 3)")
                              : array_arg<double>(sun, "sun", {-1, 3}, "(N, 3) or (P, N, 3)");
         const py::ssize_t n = s.shape(batched_geo ? 1 : 0);
-        auto o = batched_geo ? array_arg<double>(observer, "observer", {s.shape(0), n, 3}, "like sun")
-                             : array_arg<double>(observer, "observer", {n, 3}, "like sun");
+        auto o = batched_geo
+                     ? array_arg<double>(observer, "observer", {s.shape(0), n, 3}, "like sun")
+                     : array_arg<double>(observer, "observer", {n, 3}, "like sun");
         py::ssize_t sets = 1;
         if (batched_mat) sets = mt.shape(0);
         if (batched_geo) {
@@ -44,8 +46,8 @@ void bind_lightcurve(py::module_& m) {
         batch.geometry_stride = batched_geo ? static_cast<std::size_t>(n * 3) : 0;
         batch.n_sets = static_cast<std::size_t>(sets);
         batch.n_samples = static_cast<std::size_t>(n);
-        std::vector<py::ssize_t> shape = batched ? std::vector<py::ssize_t>{sets, n}
-                                                 : std::vector<py::ssize_t>{n};
+        std::vector<py::ssize_t> shape =
+            batched ? std::vector<py::ssize_t>{sets, n} : std::vector<py::ssize_t>{n};
         std::vector<py::ssize_t> area_shape = shape;
         area_shape.push_back(n_mat);
         auto intensity = empty<double>(shape);

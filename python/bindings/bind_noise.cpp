@@ -24,9 +24,9 @@ void bind_noise(py::module_& m) {
         const bool batched = py::reinterpret_borrow<py::array>(mean).ndim() == 2;
         auto mu = batched ? array_arg<double>(mean, "mean", {-1, -1}, "(T,) or (C, T)")
                           : array_arg<double>(mean, "mean", {-1}, "(T,) or (C, T)");
-        auto var = batched
-                       ? array_arg<double>(variance, "variance", {mu.shape(0), mu.shape(1)}, "like mean")
-                       : array_arg<double>(variance, "variance", {mu.shape(0)}, "like mean");
+        auto var = batched ? array_arg<double>(variance, "variance", {mu.shape(0), mu.shape(1)},
+                                               "like mean")
+                           : array_arg<double>(variance, "variance", {mu.shape(0)}, "like mean");
         const std::size_t curves = batched ? static_cast<std::size_t>(mu.shape(0)) : 1;
         const std::size_t samples = static_cast<std::size_t>(mu.shape(batched ? 1 : 0));
         std::vector<py::ssize_t> shape(mu.shape(), mu.shape() + mu.ndim());

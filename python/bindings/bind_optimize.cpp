@@ -14,10 +14,9 @@ std::vector<double> vec8(const py::array& a, const char* name) {
 void bind_optimize(py::module_& m) {
   m.def(
       "refine_beard_maxwell",
-      [](const py::array& x0, const py::array& lower, const py::array& upper,
-         const py::array& sun, const py::array& observer, const py::array& measured,
-         const py::object& weights, bool log_space, double xtol_rel, double ftol_rel,
-         int max_evaluations) {
+      [](const py::array& x0, const py::array& lower, const py::array& upper, const py::array& sun,
+         const py::array& observer, const py::array& measured, const py::object& weights,
+         bool log_space, double xtol_rel, double ftol_rel, int max_evaluations) {
         const auto start = vec8(x0, "x0"), lo = vec8(lower, "lower"), hi = vec8(upper, "upper");
         auto s = array_arg<double>(sun, "sun", {-1, 3}, "(N, 3)");
         const py::ssize_t n = s.shape(0);
@@ -47,8 +46,7 @@ void bind_optimize(py::module_& m) {
       },
       py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("sun"), py::arg("observer"),
       py::arg("measured"), py::arg("weights") = py::none(), py::arg("log_space") = false,
-      py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12,
-      py::arg("max_evaluations") = 20000);
+      py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000);
 }
 
 }  // namespace rsolc_py

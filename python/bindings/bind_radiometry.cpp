@@ -68,28 +68,32 @@ void bind_radiometry(py::module_& m) {
       "expected_signal",
       [](const py::array& intensity, const py::array& range_m, const py::array& zenith_rad,
          const py::array& angular_rate_rad_s, const py::array& projected_area_m2,
-         const py::array& illumination, const rsolc::Telescope& tel,
-         const rsolc::Atmosphere& atm, int threads) {
+         const py::array& illumination, const rsolc::Telescope& tel, const rsolc::Atmosphere& atm,
+         int threads) {
         auto in = array_arg<double>(intensity, "intensity", {-1}, "(N,)");
         const py::ssize_t n = in.shape(0);
         auto r = array_arg<double>(range_m, "range_m", {n}, "(N,) like intensity");
         auto z = array_arg<double>(zenith_rad, "zenith_rad", {n}, "(N,) like intensity");
-        auto w = array_arg<double>(angular_rate_rad_s, "angular_rate_rad_s", {n},
-                                   "(N,) like intensity");
-        auto a = array_arg<double>(projected_area_m2, "projected_area_m2", {n},
-                                   "(N,) like intensity");
+        auto w =
+            array_arg<double>(angular_rate_rad_s, "angular_rate_rad_s", {n}, "(N,) like intensity");
+        auto a =
+            array_arg<double>(projected_area_m2, "projected_area_m2", {n}, "(N,) like intensity");
         auto il = array_arg<double>(illumination, "illumination", {n}, "(N,) like intensity");
-        const char* names[] = {"q_so", "q_sky", "m0", "m", "m_dl", "fraction", "mean",
-                               "variance", "snr"};
+        const char* names[] = {"q_so",     "q_sky", "m0",       "m",  "m_dl",
+                               "fraction", "mean",  "variance", "snr"};
         std::vector<py::array_t<double>> outs;
         for (int i = 0; i < 9; ++i) outs.push_back(empty<double>({n}));
-        rsolc::SignalInputs sin{in.data(), r.data(), z.data(), w.data(), a.data(), il.data(),
+        rsolc::SignalInputs sin{in.data(),
+                                r.data(),
+                                z.data(),
+                                w.data(),
+                                a.data(),
+                                il.data(),
                                 static_cast<std::size_t>(n)};
-        rsolc::SignalOutputs sout{outs[0].mutable_data(), outs[1].mutable_data(),
-                                  outs[2].mutable_data(), outs[3].mutable_data(),
-                                  outs[4].mutable_data(), outs[5].mutable_data(),
-                                  outs[6].mutable_data(), outs[7].mutable_data(),
-                                  outs[8].mutable_data()};
+        rsolc::SignalOutputs sout{
+            outs[0].mutable_data(), outs[1].mutable_data(), outs[2].mutable_data(),
+            outs[3].mutable_data(), outs[4].mutable_data(), outs[5].mutable_data(),
+            outs[6].mutable_data(), outs[7].mutable_data(), outs[8].mutable_data()};
         {
           py::gil_scoped_release release;
           rsolc::expected_signal(sin, tel, atm, sout, threads);

@@ -9,8 +9,7 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = RSOLC_VERSION;
   py::register_exception<rsolc::InvalidArgument>(m, "InvalidArgument", PyExc_ValueError);
   py::register_exception<rsolc::MeshError>(m, "MeshError", PyExc_ValueError);
-  m.def("default_threads", &rsolc::default_threads,
-        "Threads used when a call passes threads=0.");
+  m.def("default_threads", &rsolc::default_threads, "Threads used when a call passes threads=0.");
   rsolc_py::bind_attitude(m);
   rsolc_py::bind_brdf(m);
   rsolc_py::bind_lightcurve(m);

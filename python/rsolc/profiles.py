@@ -36,6 +36,7 @@ _SITE_FIELDS = (
     Field("t_sun_k", minimum=0.0, exclusive_minimum=True, unit="K", required=False, default=5772.0),
 )
 
+
 @dataclass(frozen=True)
 class Telescope:
     """A telescope and camera (paper Appendix A). SI units."""
@@ -65,6 +66,7 @@ class Telescope:
         core.validate()
         return core
 
+
 @dataclass(frozen=True)
 class Site:
     """An observing site and its sky (Appendix A.2–A.3)."""
@@ -88,15 +90,16 @@ class Site:
         core.validate()
         return core
 
+
 def load_telescope(path: str | Path) -> Telescope:
     """Read a ``[telescope]`` profile (see data/telescope.toml)."""
     p = Path(path)
     table = require_table(load_toml(p), "telescope", p)
     values = validate_table(table, "telescope", _TELESCOPE_FIELDS, p, allow_extra=("name",))
     if values["lambda_hi_m"] <= values["lambda_lo_m"]:
-
         raise InputError("must exceed telescope.lambda_lo_m", path=p, key="telescope.lambda_hi_m")
     return Telescope(name=str(values.pop("name", p.stem)), **values)
+
 
 def load_site(path: str | Path) -> Site:
     """Read a ``[site]`` profile (see data/site_atlanta.toml)."""

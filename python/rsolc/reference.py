@@ -122,9 +122,7 @@ def _vectors(x: ArrayLike, name: str) -> FloatArray:
 
 def _dot(a: FloatArray, b: FloatArray) -> FloatArray:
     """Row-wise dot product over the last axis, summed x, y, z in order."""
-    out: FloatArray = (
-        a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
-    )
+    out: FloatArray = a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
     return out
 
 
@@ -171,9 +169,7 @@ def _pair_terms(
 
 def _fresnel(cos_beta: FloatArray, n: _Real, k: _Real) -> FloatArray:
     """Broadcasting unpolarised Fresnel reflectance (Eq. 31, ERRATA sign)."""
-    n_b, k_b = np.broadcast_arrays(
-        np.asarray(n, dtype=np.float64), np.asarray(k, dtype=np.float64)
-    )
+    n_b, k_b = np.broadcast_arrays(np.asarray(n, dtype=np.float64), np.asarray(k, dtype=np.float64))
     index = np.empty(n_b.shape, dtype=np.complex128)
     index.real = n_b
     index.imag = k_b
@@ -184,8 +180,7 @@ def _fresnel(cos_beta: FloatArray, n: _Real, k: _Real) -> FloatArray:
         rs = (cos_beta - w) / (cos_beta + w)
         rp = (index2 * cos_beta - w) / (index2 * cos_beta + w)
     out: FloatArray = 0.5 * (
-        (rs.real * rs.real + rs.imag * rs.imag)
-        + (rp.real * rp.real + rp.imag * rp.imag)
+        (rs.real * rs.real + rs.imag * rs.imag) + (rp.real * rp.real + rp.imag * rp.imag)
     )
     return out
 
@@ -212,11 +207,7 @@ def _specular(
         ratio = theta_n / omega
         shadow = (1.0 + ratio * shadow_exp) / (1.0 + ratio)
         out: FloatArray = (
-            fresnel
-            * b_coef
-            * shadow
-            * cos_n
-            / (4.0 * (sigma * sigma * cos_n * cos_n + sin2_n))
+            fresnel * b_coef * shadow * cos_n / (4.0 * (sigma * sigma * cos_n * cos_n + sin2_n))
         )
     return out
 
@@ -228,9 +219,7 @@ def _shadow_exponential(beta: FloatArray, psi: _Real) -> FloatArray:
     return out
 
 
-def _diffuse_weighted(
-    rho_d: _Real, rho_v: _Real, ci: FloatArray, cr: FloatArray
-) -> FloatArray:
+def _diffuse_weighted(rho_d: _Real, rho_v: _Real, ci: FloatArray, cr: FloatArray) -> FloatArray:
     """(rho_D + rho_V / (cos theta_i + cos theta_r)) cos theta_i cos theta_r."""
     out: FloatArray = (rho_d + rho_v / (ci + cr)) * ci * cr
     return out
@@ -476,18 +465,14 @@ def reflected_intensity(
     d = nrm[j_f] - half[i_s]
     q = _dot(d, d)
     p_f = table[m_f]  # (K, 8)
-    spec = _specular(
-        rf_nm[i_s, m_f], exp_nm[i_s, m_f], q, p_f[:, 5], p_f[:, 2], p_f[:, 4]
-    )
+    spec = _specular(rf_nm[i_s, m_f], exp_nm[i_s, m_f], q, p_f[:, 5], p_f[:, 2], p_f[:, 4])
     a_v = area[j_f]
     contrib = a_v * (spec + _diffuse_weighted(p_f[:, 6], p_f[:, 7], ci_v, cr_v))
-    intensity: FloatArray = np.bincount(
-        i_s, weights=contrib, minlength=n_samples
-    ).astype(np.float64)
+    intensity: FloatArray = np.bincount(i_s, weights=contrib, minlength=n_samples).astype(
+        np.float64
+    )
     mat_area: FloatArray = (
-        np.bincount(
-            i_s * n_mat + m_f, weights=a_v * cr_v * ci_v, minlength=n_samples * n_mat
-        )
+        np.bincount(i_s * n_mat + m_f, weights=a_v * cr_v * ci_v, minlength=n_samples * n_mat)
         .astype(np.float64)
         .reshape(n_samples, n_mat)
     )
@@ -533,15 +518,11 @@ def _damped(
     cos_bt = np.cos(b * t)
     sin_bt = np.sin(b * t)
     rate: FloatArray = omega0 * decay * cos_bt
-    angle: FloatArray = (
-        omega0 * (decay * (b * sin_bt - a * cos_bt) + a) / (a * a + b * b)
-    )
+    angle: FloatArray = omega0 * (decay * (b * sin_bt - a * cos_bt) + a) / (a * a + b * b)
     return rate, angle
 
 
-def _constant(
-    t: FloatArray, omega0: float, alpha: float
-) -> tuple[FloatArray, FloatArray]:
+def _constant(t: FloatArray, omega0: float, alpha: float) -> tuple[FloatArray, FloatArray]:
     """Eq. 5 rate (alpha > 0) and its integral; 0 after omega0 / alpha."""
     t_stop = omega0 / alpha
     spinning = t < t_stop
@@ -674,9 +655,7 @@ def rodrigues(axis: ArrayLike, angle: ArrayLike) -> FloatArray:
         msg = "axis must be a finite non-zero vector"
         raise ValueError(msg)
     k = k / norm
-    cross = np.array(
-        [[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=np.float64
-    )
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]], dtype=np.float64)
     cross2 = cross @ cross
     theta = np.asarray(angle, dtype=np.float64)[..., None, None]
     out: FloatArray = np.eye(3) + np.sin(theta) * cross + (1.0 - np.cos(theta)) * cross2
@@ -802,9 +781,7 @@ def atmospheric_transmittance(zenith_rad: ArrayLike, tau_zenith: float) -> Float
     return out
 
 
-def sky_electron_rate(
-    telescope: Mapping[str, float], atmosphere: Mapping[str, float]
-) -> float:
+def sky_electron_rate(telescope: Mapping[str, float], atmosphere: Mapping[str, float]) -> float:
     """Sky background electron rate per pixel (Eq. 17-19), e-/px/s.
 
     Parameters
@@ -828,12 +805,7 @@ def sky_electron_rate(
     m_orbit = band_solar_irradiance(lo, hi, float(atmosphere.get("t_sun_k", T_SUN_K)))
     photons_per_joule = lam / (H_PLANCK * C_LIGHT)
     sky_mag = float(atmosphere["sky_brightness_mag_arcsec2"])
-    l_sky = (
-        m_orbit
-        * photons_per_joule
-        * _ARCSEC_PER_RAD**2
-        * 10.0 ** (-0.4 * (sky_mag - SUN_MAG))
-    )
+    l_sky = m_orbit * photons_per_joule * _ARCSEC_PER_RAD**2 * 10.0 ** (-0.4 * (sky_mag - SUN_MAG))
     f_number = float(telescope["focal_length_m"]) / float(telescope["aperture_m"])
     pitch = float(telescope["pixel_pitch_m"])
     return float(
@@ -867,9 +839,7 @@ def fried_parameter(r0_zenith_m: float, zenith_rad: ArrayLike) -> FloatArray:
     """
     z = np.asarray(zenith_rad, dtype=np.float64)
     with np.errstate(invalid="ignore"):
-        out: FloatArray = np.asarray(
-            float(r0_zenith_m) * np.cos(z) ** 0.6, dtype=np.float64
-        )
+        out: FloatArray = np.asarray(float(r0_zenith_m) * np.cos(z) ** 0.6, dtype=np.float64)
     return out
 
 
@@ -1009,10 +979,7 @@ def expected_signal(
 
     # Eq. 20-24: pixels.
     pix = ifov(pitch, focal)
-    r0_lam = (
-        fried_parameter(float(atmosphere["r0_zenith_m"]), zen)
-        * (lam / LAMBDA_FRIED_M) ** 1.2
-    )
+    r0_lam = fried_parameter(float(atmosphere["r0_zenith_m"]), zen) * (lam / LAMBDA_FRIED_M) ** 1.2
     with np.errstate(divide="ignore", invalid="ignore"):
         m0: FloatArray = (np.sqrt(a_so) / (rng * pix) + lam / (r0_lam * pix)) ** 2
         sqrt_m0 = np.sqrt(m0)
@@ -1092,9 +1059,7 @@ def rng_key(seed: int, curve_index: int) -> int:
     int
         key = mix(mix(seed) ^ curve_index).
     """
-    key = splitmix64(
-        splitmix64(_as_u64(seed, "seed")) ^ _as_u64(curve_index, "curve_index")
-    )
+    key = splitmix64(splitmix64(_as_u64(seed, "seed")) ^ _as_u64(curve_index, "curve_index"))
     return int(key[0])
 
 

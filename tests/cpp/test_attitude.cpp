@@ -12,8 +12,8 @@ using rsolc::ManeuverKind;
 namespace {
 constexpr double kPi = 3.14159265358979323846;
 
-Maneuver make(ManeuverKind kind, double w0, double gamma = 0, double period = 0,
-              double alpha = 0, double duration = 120) {
+Maneuver make(ManeuverKind kind, double w0, double gamma = 0, double period = 0, double alpha = 0,
+              double duration = 120) {
   Maneuver m;
   m.kind = kind;
   m.omega0_rad_s = w0;

@@ -41,8 +41,8 @@ TEST(Fresnel, GrazingIncidenceReflectsEverything) {
 
 TEST(BeardMaxwell, TableTwoCheckValues) {
   // ERRATA check values: white paint specular at 10 deg, aluminium backscatter.
-  EXPECT_NEAR(rsolc::beard_maxwell(kWhitePaint, kUp, direction(10, 0), direction(10, 180)),
-              0.276, 0.002);
+  EXPECT_NEAR(rsolc::beard_maxwell(kWhitePaint, kUp, direction(10, 0), direction(10, 180)), 0.276,
+              0.002);
   EXPECT_NEAR(rsolc::beard_maxwell(kAluminum, kUp, direction(10, 0), direction(10, 0)), 0.037,
               0.002);
   EXPECT_NEAR(rsolc::beard_maxwell(kAluminum, kUp, direction(10, 0), direction(10, 180)), 0.080,

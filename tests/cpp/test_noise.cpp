@@ -33,7 +33,8 @@ TEST(Noise, SampleMeanAndVarianceWithinThreeSigma) {
   // Var of the sample variance of a normal: 2 sigma^4 / (n - 1).
   EXPECT_NEAR(v, var, 3.0 * std::sqrt(2.0 * var * var / (n - 1)));
   // With 1 e-/count, counts are the truncated signal.
-  for (std::size_t i = 0; i < 100; ++i) EXPECT_EQ(counts[i], static_cast<std::int64_t>(std::floor(signal[i])));
+  for (std::size_t i = 0; i < 100; ++i)
+    EXPECT_EQ(counts[i], static_cast<std::int64_t>(std::floor(signal[i])));
 }
 
 TEST(Noise, CountsAreClampedToTheAdcRange) {

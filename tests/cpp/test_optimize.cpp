@@ -47,11 +47,11 @@ TEST(Praxis, RefinesABeardMaxwellFitTowardTheTruth) {
   const std::vector<double> hi{5, 6, 1, 1, 1, 1, 1, 1};
   const std::vector<double> start{2.5, 0.5, 0.2, 0.1, 0.06, 0.01, 0.03, 0.01};
   double before = 0.0;
-  rsolc::brdf_residual(start.data(), 1, sun.data(), obs.data(), meas.data(), nullptr,
-                       meas.size(), rsolc::ResidualSpace::linear, &before, 1);
-  const auto r = rsolc::refine_beard_maxwell(start, lo, hi, sun.data(), obs.data(), meas.data(),
-                                             nullptr, meas.size(), rsolc::ResidualSpace::linear,
-                                             {});
+  rsolc::brdf_residual(start.data(), 1, sun.data(), obs.data(), meas.data(), nullptr, meas.size(),
+                       rsolc::ResidualSpace::linear, &before, 1);
+  const auto r =
+      rsolc::refine_beard_maxwell(start, lo, hi, sun.data(), obs.data(), meas.data(), nullptr,
+                                  meas.size(), rsolc::ResidualSpace::linear, {});
   EXPECT_LT(r.value, 1e-3 * before);
   for (std::size_t i = 0; i < 8; ++i) {
     EXPECT_GE(r.x[i], lo[i]);

@@ -11,8 +11,8 @@ TEST(Radiometry, BandIrradianceOfTheWholeSpectrumIsTheSolarConstant) {
   // Stefan–Boltzmann: sigma T^4 (R/AU)^2 = 1361 W/m^2 for T = 5772 K.
   const double total = band_solar_irradiance(1e-8, 1e-3, 5772.0);
   const double sigma_sb = 5.670374419e-8;
-  const double expected = sigma_sb * std::pow(5772.0, 4) *
-                          std::pow(constants::r_sun_m / constants::au_m, 2);
+  const double expected =
+      sigma_sb * std::pow(5772.0, 4) * std::pow(constants::r_sun_m / constants::au_m, 2);
   EXPECT_NEAR(total / expected, 1.0, 2e-3);
   const double band = band_solar_irradiance(4e-7, 7e-7, 5772.0);
   EXPECT_GT(band, 0.3 * expected);

@@ -22,11 +22,11 @@ const char* maneuver_kind_name(ManeuverKind kind);
 
 struct Maneuver {
   ManeuverKind kind = ManeuverKind::inactive;
-  double omega0_rad_s = 0.0;   // initial rate (>= 0)
-  double half_life_s = 0.0;    // gamma, damped forms
-  double period_s = 0.0;       // T, damped forms
-  double alpha_rad_s2 = 0.0;   // deceleration, constant forms (> 0)
-  double duration_s = 0.0;     // T_s, the curve length (accelerating forms)
+  double omega0_rad_s = 0.0;  // initial rate (>= 0)
+  double half_life_s = 0.0;   // gamma, damped forms
+  double period_s = 0.0;      // T, damped forms
+  double alpha_rad_s2 = 0.0;  // deceleration, constant forms (> 0)
+  double duration_s = 0.0;    // T_s, the curve length (accelerating forms)
 
   // Throws InvalidArgument naming the offending parameter.
   void validate() const;
@@ -38,8 +38,7 @@ struct Maneuver {
 Mat3 rodrigues(const Vec3& axis, double angle);
 
 // v_mesh = (R_att(angle_i) R0)^T v_i for T vectors (row-major T x 3).
-void rotate_to_mesh_frame(const Vec3& axis, const Mat3& initial,
-                          const double* angle, const double* vectors,
-                          std::size_t n, double* out);
+void rotate_to_mesh_frame(const Vec3& axis, const Mat3& initial, const double* angle,
+                          const double* vectors, std::size_t n, double* out);
 
 }  // namespace rsolc

@@ -12,8 +12,7 @@ namespace rsolc {
 // The eight parameters in their fixed order (n, k, sigma, psi, omega, B,
 // rho_d, rho_v).
 struct BeardMaxwell {
-  double n = 1.5, k = 0.0, sigma = 0.1, psi = 0.1, omega = 0.1, B = 0.0,
-         rho_d = 0.0, rho_v = 0.0;
+  double n = 1.5, k = 0.0, sigma = 0.1, psi = 0.1, omega = 0.1, B = 0.0, rho_d = 0.0, rho_v = 0.0;
   static constexpr std::size_t kParameters = 8;
   static BeardMaxwell from_array(const double* p);
   std::array<double, kParameters> to_array() const;
@@ -25,22 +24,21 @@ double fresnel_reflectance(double cos_beta, double n, double k);
 // Terms of Eq. 7 that depend only on the pair (sun, observer) and the
 // material, computed once per sample and material.
 struct PairTerms {
-  Vec3 half;             // unit half vector h
-  double fresnel = 0.0;  // R_f(beta)
+  Vec3 half;                // unit half vector h
+  double fresnel = 0.0;     // R_f(beta)
   double shadow_exp = 0.0;  // exp(-2 beta / psi)
-  bool valid = false;    // false when s = -o (no half vector)
+  bool valid = false;       // false when s = -o (no half vector)
 };
 PairTerms pair_terms(const BeardMaxwell& m, const Vec3& sun, const Vec3& obs);
 
 // A_j-free facet contribution rho * cos(theta_i) * cos(theta_r) for a facet
 // that faces both directions (ci > 0, cr > 0); the division-free form of
 // docs/physics.md §2.
-double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt,
-                            const Vec3& normal, double ci, double cr);
+double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt, const Vec3& normal,
+                            double ci, double cr);
 
 // rho in sr^-1; 0 unless the facet faces both the Sun and the observer.
-double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun,
-                     const Vec3& obs);
+double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun, const Vec3& obs);
 
 enum class ResidualSpace { linear, log };
 
@@ -49,15 +47,13 @@ constexpr double kLogFloor = 1e-12;
 
 // Eq. 8 residual for P parameter sets (params: P x 8) against N measurements
 // taken with the surface normal along +z. weights may be null (all 1).
-void brdf_residual(const double* params, std::size_t n_sets, const double* sun,
-                   const double* obs, const double* measured,
-                   const double* weights, std::size_t n_meas,
+void brdf_residual(const double* params, std::size_t n_sets, const double* sun, const double* obs,
+                   const double* measured, const double* weights, std::size_t n_meas,
                    ResidualSpace space, double* out, int threads);
 
 // rho for one parameter set at N geometries (normals, sun, obs: N x 3; a
 // normal row stride of 0 broadcasts one normal).
-void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals,
-                         const double* sun, const double* obs, std::size_t n,
-                         double* out, int threads);
+void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals, const double* sun,
+                         const double* obs, std::size_t n, double* out, int threads);
 
 }  // namespace rsolc

@@ -16,8 +16,8 @@ class FacetTable {
  public:
   // normals: F x 3 unit vectors; areas: F (m^2); material: F indices in
   // [0, n_materials).
-  FacetTable(const double* normals, const double* areas, const int* material,
-             std::size_t n_facets, std::size_t n_materials);
+  FacetTable(const double* normals, const double* areas, const int* material, std::size_t n_facets,
+             std::size_t n_materials);
 
   std::size_t n_facets() const { return area_.size(); }
   std::size_t n_materials() const { return group_begin_.size() - 1; }

@@ -28,8 +28,7 @@ class MeshError : public std::runtime_error {
 // material_names; faces with assimp's implicit "DefaultMaterial" (formats
 // without materials, like STL) take default_material when it is non-empty.
 // scale converts file units to metres.
-Mesh load_mesh(const std::string& path,
-               const std::vector<std::string>& material_names,
+Mesh load_mesh(const std::string& path, const std::vector<std::string>& material_names,
                double scale = 1.0, const std::string& default_material = "");
 
 }  // namespace rsolc

@@ -24,10 +24,9 @@ class CounterRng {
 
 // n_curves x n_samples: signal_e = mean + sqrt(var) z; counts per Eq. 27.
 // Curve c uses curve index first_curve_index + c. signal_e may be null.
-void digital_counts(const double* mean, const double* variance,
-                    std::size_t n_curves, std::size_t n_samples,
-                    std::uint64_t seed, std::uint64_t first_curve_index,
-                    double full_well_e, int adc_bits, double* signal_e,
-                    std::int64_t* counts, int threads);
+void digital_counts(const double* mean, const double* variance, std::size_t n_curves,
+                    std::size_t n_samples, std::uint64_t seed, std::uint64_t first_curve_index,
+                    double full_well_e, int adc_bits, double* signal_e, std::int64_t* counts,
+                    int threads);
 
 }  // namespace rsolc

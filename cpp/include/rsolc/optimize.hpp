@@ -27,17 +27,13 @@ struct RefineOptions {
 // search runs in u with x = lo + (hi - lo)(1 + sin u)/2, which keeps every
 // trial inside the box without the +inf walls NLopt would otherwise use.
 RefineResult refine_praxis(const std::function<double(const double*)>& f,
-                           const std::vector<double>& x0,
-                           const std::vector<double>& lower,
-                           const std::vector<double>& upper,
-                           const RefineOptions& options);
+                           const std::vector<double>& x0, const std::vector<double>& lower,
+                           const std::vector<double>& upper, const RefineOptions& options);
 
 // Eq. 8 refinement of one Beard–Maxwell parameter set.
-RefineResult refine_beard_maxwell(const std::vector<double>& x0,
-                                  const std::vector<double>& lower,
-                                  const std::vector<double>& upper,
-                                  const double* sun, const double* obs,
-                                  const double* measured, const double* weights,
+RefineResult refine_beard_maxwell(const std::vector<double>& x0, const std::vector<double>& lower,
+                                  const std::vector<double>& upper, const double* sun,
+                                  const double* obs, const double* measured, const double* weights,
                                   std::size_t n_meas, ResidualSpace space,
                                   const RefineOptions& options);
 

@@ -40,7 +40,7 @@ struct Telescope {
 
 // Conditions at the site.
 struct Atmosphere {
-  double r0_zenith_m = 0.05;                // Fried parameter at 500 nm
+  double r0_zenith_m = 0.05;                 // Fried parameter at 500 nm
   double sky_brightness_mag_arcsec2 = 18.0;  // V-band surface brightness
   double zenith_transmittance = 0.8;
   double t_sun_k = constants::t_sun_k;
@@ -48,8 +48,7 @@ struct Atmosphere {
 };
 
 // Eq. 11, W/m^2 in [lo, hi] (64-point Gauss–Legendre).
-double band_solar_irradiance(double lambda_lo_m, double lambda_hi_m,
-                             double t_sun_k);
+double band_solar_irradiance(double lambda_lo_m, double lambda_hi_m, double t_sun_k);
 
 double air_mass(double zenith_rad);  // Kasten & Young (1989)
 double atmospheric_transmittance(double zenith_rad, double tau_zenith);
@@ -64,7 +63,7 @@ double sky_electron_rate(const Telescope& tel, const Atmosphere& atm);
 
 // Per-sample inputs of the radiometric chain, each an array of n values.
 struct SignalInputs {
-  const double* intensity = nullptr;       // m^2 sr^-1 (kernel output)
+  const double* intensity = nullptr;  // m^2 sr^-1 (kernel output)
   const double* range_m = nullptr;
   const double* zenith_rad = nullptr;
   const double* angular_rate_rad_s = nullptr;  // apparent rate on the sky
@@ -86,8 +85,7 @@ struct SignalOutputs {
 };
 
 // Eq. 12–26 for n samples. Output pointers may be null.
-void expected_signal(const SignalInputs& in, const Telescope& tel,
-                     const Atmosphere& atm, const SignalOutputs& out,
-                     int threads);
+void expected_signal(const SignalInputs& in, const Telescope& tel, const Atmosphere& atm,
+                     const SignalOutputs& out, int threads);
 
 }  // namespace rsolc

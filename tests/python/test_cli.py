@@ -1,0 +1,60 @@
+"""The command line: help, the main job, one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from .conftest import TEST_DATA
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "rsolc_cli.main", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize("cmd", [[], ["demo"], ["mesh-info"]])
+def test_every_command_has_help_with_an_example(cmd: list[str]) -> None:
+    out = run(*cmd, "--help")
+    assert out.returncode == 0
+    assert "Example" in out.stdout
+
+
+def test_demo_json() -> None:
+    out = run("demo", "--curves", "4", "--json")
+    assert out.returncode == 0, out.stderr
+    rows = json.loads(out.stdout)
+    assert len(rows) == 4
+    assert {"label", "peak_snr", "median_counts"} <= set(rows[0])
+
+
+def test_unknown_material_is_one_line_exit_2() -> None:
+    out = run("mesh-info", str(TEST_DATA / "unknown_material.obj"))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "'kapton'" in lines[0] and "known:" in lines[0]
+    assert "Traceback" not in out.stderr
+
+
+def test_bad_profile_is_one_line_exit_2(tmp_path: Path) -> None:
+    bad = tmp_path / "m.toml"
+    bad.write_text("[materials.x]\nn = -1\n", encoding="utf-8")
+    out = run("mesh-info", str(TEST_DATA / "two_materials.obj"), "--materials", str(bad))
+    assert out.returncode == 2
+    assert out.stderr.count("\n") == 1
+    assert "materials.x" in out.stderr
+
+
+def test_bad_option_value_exits_2() -> None:
+    out = run("demo", "--curves", "0")
+    assert out.returncode == 2
+    assert "Traceback" not in out.stderr
