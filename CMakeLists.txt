@@ -39,7 +39,7 @@ target_include_directories(rsolc_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/i
 target_link_libraries(rsolc_engine PUBLIC Eigen3::Eigen PRIVATE ${RSOLC_NLOPT} assimp::assimp
                       Threads::Threads)
 target_compile_options(rsolc_engine PRIVATE
-  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-math-errno>)
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-math-errno -fno-trapping-math -ffp-contract=off -fopenmp-simd>)
 
 if(RSOLC_BUILD_PYTHON)
   find_package(Python 3.10 REQUIRED COMPONENTS Interpreter Development.Module)

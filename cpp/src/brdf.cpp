@@ -26,39 +26,55 @@ std::array<double, BeardMaxwell::kParameters> BeardMaxwell::to_array() const {
 }
 
 double fresnel_reflectance(double cos_beta, double n, double k) {
-  using C = std::complex<double>;
-  const C index(n, k);
-  const C index2 = index * index;
-  const double sin2 = std::max(0.0, 1.0 - cos_beta * cos_beta);
-  const C w = std::sqrt(index2 - sin2);
-  const C rs = (cos_beta - w) / (cos_beta + w);
-  const C rp = (index2 * cos_beta - w) / (index2 * cos_beta + w);
-  return 0.5 * (std::norm(rs) + std::norm(rp));
+  // Real arithmetic for the complex Fresnel coefficients of n* = n + ik:
+  // w = sqrt(n*^2 - sin^2 beta) = u + iv on the principal branch (u >= 0;
+  // v >= 0 since Im n*^2 = 2nk >= 0), each root taken where it is stable.
+  const double c = cos_beta;
+  const double nr = n * n - k * k;  // Re n*^2
+  const double ni = 2.0 * n * k;    // Im n*^2
+  const double a = nr - std::max(0.0, 1.0 - c * c);
+  const double r = std::sqrt(a * a + ni * ni);
+  double u, v;
+  if (a >= 0.0) {
+    u = std::sqrt(0.5 * (r + a));
+    v = u > 0.0 ? 0.5 * ni / u : 0.0;
+  } else {
+    v = std::sqrt(0.5 * (r - a));
+    u = 0.5 * ni / v;
+  }
+  const double rs = ((c - u) * (c - u) + v * v) / ((c + u) * (c + u) + v * v);
+  const double pr = nr * c, pi = ni * c;
+  const double rp = ((pr - u) * (pr - u) + (pi - v) * (pi - v)) /
+                    ((pr + u) * (pr + u) + (pi + v) * (pi + v));
+  return 0.5 * (rs + rp);
 }
 
-PairTerms pair_terms(const BeardMaxwell& m, const Vec3& sun, const Vec3& obs) {
-  PairTerms pt;
+PairGeometry pair_geometry(const Vec3& sun, const Vec3& obs) {
+  PairGeometry g;
   const Vec3 sum = sun + obs;
   const double sum_norm = sum.norm();
-  if (!(sum_norm > 0.0)) return pt;
-  const double beta = std::atan2((sun - obs).norm(), sum_norm);
-  pt.half = sum / sum_norm;
-  pt.fresnel = fresnel_reflectance(0.5 * sum_norm, m.n, m.k);
-  pt.shadow_exp = std::exp(-2.0 * beta / m.psi);
-  pt.valid = true;
-  return pt;
+  if (!(sum_norm > 0.0)) return g;
+  g.beta = std::atan2((sun - obs).norm(), sum_norm);
+  g.cos_beta = 0.5 * sum_norm;
+  g.half = sum / sum_norm;
+  g.valid = true;
+  return g;
 }
 
-double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt, const Vec3& normal,
-                            double ci, double cr) {
-  const double q = (normal - pt.half).squaredNorm();
+MaterialTerms material_terms(const BeardMaxwell& m, const PairGeometry& g) {
+  return {fresnel_reflectance(g.cos_beta, m.n, m.k), std::exp(-2.0 * g.beta / m.psi)};
+}
+
+double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g,
+                            const MaterialTerms& t, const Vec3& normal, double ci, double cr) {
+  const double q = (normal - g.half).squaredNorm();
   const double cos_n = 1.0 - 0.5 * q;
   const double sin2_n = q - 0.25 * q * q;
   const double theta_n = 2.0 * std::asin(0.5 * std::sqrt(q));
   const double ratio = theta_n / m.omega;
-  const double shadow = (1.0 + ratio * pt.shadow_exp) / (1.0 + ratio);
+  const double shadow = (1.0 + ratio * t.shadow_exp) / (1.0 + ratio);
   const double specular =
-      pt.fresnel * m.B * shadow * cos_n / (4.0 * (m.sigma * m.sigma * cos_n * cos_n + sin2_n));
+      t.fresnel * m.B * shadow * cos_n / (4.0 * (m.sigma * m.sigma * cos_n * cos_n + sin2_n));
   return specular + (m.rho_d + m.rho_v / (ci + cr)) * ci * cr;
 }
 
@@ -66,9 +82,9 @@ double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun,
   const double ci = normal.dot(sun);
   const double cr = normal.dot(obs);
   if (!(ci > 0.0 && cr > 0.0)) return 0.0;
-  const PairTerms pt = pair_terms(m, sun, obs);
-  if (!pt.valid) return 0.0;
-  return weighted_reflectance(m, pt, normal, ci, cr) / (ci * cr);
+  const PairGeometry g = pair_geometry(sun, obs);
+  if (!g.valid) return 0.0;
+  return weighted_reflectance(m, g, material_terms(m, g), normal, ci, cr) / (ci * cr);
 }
 
 void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals, const double* sun,

@@ -8,7 +8,8 @@ void bind_lightcurve(py::module_& m) {
   m.def(
       "reflected_intensity",
       [](const py::array& normals, const py::array& areas, const py::array& material_index,
-         const py::array& materials, const py::array& sun, const py::array& observer, int threads) {
+         const py::array& materials, const py::array& sun, const py::array& observer, int threads,
+         bool merge_parallel) {
         auto nr = array_arg<double>(normals, "normals", {-1, 3}, "(F, 3)");
         const py::ssize_t f = nr.shape(0);
         auto ar = array_arg<double>(areas, "areas", {f}, "(F,) like normals");
@@ -61,13 +62,14 @@ void bind_lightcurve(py::module_& m) {
         {
           py::gil_scoped_release release;
           const rsolc::FacetTable table(np_, ap, mp, static_cast<std::size_t>(f),
-                                        static_cast<std::size_t>(n_mat));
+                                        static_cast<std::size_t>(n_mat), merge_parallel);
           rsolc::reflected_intensity(table, batch, out, threads);
         }
         return py::make_tuple(intensity, material_area, projected);
       },
       py::arg("normals"), py::arg("areas"), py::arg("material_index"), py::arg("materials"),
-      py::arg("sun"), py::arg("observer"), py::arg("threads") = 0);
+      py::arg("sun"), py::arg("observer"), py::arg("threads") = 0,
+      py::arg("merge_parallel") = true);
 
   m.def(
       "apparent_magnitude",

@@ -49,6 +49,7 @@ def reflected_intensity(
     sun: F64,
     observer: F64,
     threads: int = 0,
+    merge_parallel: bool = True,
 ) -> tuple[F64, F64, F64]: ...
 def apparent_magnitude(intensity: F64, range_m: F64) -> F64: ...
 

@@ -109,3 +109,43 @@ TEST(Kernel, MagnitudeOfKnownIntensity) {
   EXPECT_NEAR(rsolc::apparent_magnitude(1e-10 * 1e12, 1e6), -26.74 + 25.0, 1e-12);
   EXPECT_TRUE(std::isinf(rsolc::apparent_magnitude(0.0, 1e6)));
 }
+
+TEST(Kernel, ParallelFacetsMergeExactly) {
+  // Six copies of two normals (split panels) against one facet each with the
+  // summed area.
+  const double n1[3] = {0.0, 0.6, 0.8}, n2[3] = {1.0, 0.0, 0.0};
+  std::vector<double> normals, areas;
+  std::vector<int> mat;
+  for (int c = 0; c < 6; ++c) {
+    const double* n = c % 2 ? n2 : n1;
+    normals.insert(normals.end(), n, n + 3);
+    areas.push_back(0.001 * (c + 1));
+    mat.push_back(0);
+  }
+  const double merged_normals[6] = {0.0, 0.6, 0.8, 1.0, 0.0, 0.0};
+  const double merged_areas[2] = {0.001 * (1 + 3 + 5), 0.001 * (2 + 4 + 6)};
+  const int merged_mat[2] = {0, 0};
+  rsolc::FacetTable split(normals.data(), areas.data(), mat.data(), 6, 1);
+  rsolc::FacetTable unmerged(normals.data(), areas.data(), mat.data(), 6, 1, false);
+  rsolc::FacetTable whole(merged_normals, merged_areas, merged_mat, 2, 1);
+  EXPECT_EQ(split.n_facets(), 2u);
+  EXPECT_EQ(split.n_input_facets(), 6u);
+  EXPECT_EQ(unmerged.n_facets(), 6u);
+  const auto p = kPaint.to_array();
+  const double sun[6] = {0.3, 0.5, std::sqrt(1 - 0.34), 0.9, 0.1, std::sqrt(1 - 0.82)};
+  const double obs[6] = {0.6, 0.1, std::sqrt(1 - 0.37), 0.2, 0.7, std::sqrt(1 - 0.53)};
+  rsolc::KernelBatch batch;
+  batch.materials = p.data();
+  batch.sun = sun;
+  batch.observer = obs;
+  batch.n_samples = 2;
+  double a[2], b[2], c[2];
+  rsolc::reflected_intensity(split, batch, {a, nullptr, nullptr}, 1);
+  rsolc::reflected_intensity(unmerged, batch, {b, nullptr, nullptr}, 1);
+  rsolc::reflected_intensity(whole, batch, {c, nullptr, nullptr}, 1);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_GT(a[i], 0.0);
+    EXPECT_NEAR(a[i], b[i], 1e-14 * b[i]);
+    EXPECT_EQ(a[i], c[i]);
+  }
+}

@@ -2,7 +2,6 @@
 #pragma once
 
 #include <array>
-#include <complex>
 #include <cstddef>
 
 #include "rsolc/types.hpp"
@@ -21,21 +20,30 @@ struct BeardMaxwell {
 // Unpolarised Fresnel reflectance R_f(beta; n + ik) (Eq. 31).
 double fresnel_reflectance(double cos_beta, double n, double k);
 
-// Terms of Eq. 7 that depend only on the pair (sun, observer) and the
-// material, computed once per sample and material.
-struct PairTerms {
-  Vec3 half;                // unit half vector h
-  double fresnel = 0.0;     // R_f(beta)
-  double shadow_exp = 0.0;  // exp(-2 beta / psi)
-  bool valid = false;       // false when s = -o (no half vector)
+// The part of Eq. 7's geometry that depends only on the pair (sun,
+// observer): the unit half vector h and the half phase angle beta. Shared by
+// every material and facet of one sample.
+struct PairGeometry {
+  Vec3 half = Vec3::Zero();
+  double beta = 0.0;
+  double cos_beta = 0.0;
+  bool valid = false;  // false when s = -o (no half vector)
 };
-PairTerms pair_terms(const BeardMaxwell& m, const Vec3& sun, const Vec3& obs);
+PairGeometry pair_geometry(const Vec3& sun, const Vec3& obs);
 
-// A_j-free facet contribution rho * cos(theta_i) * cos(theta_r) for a facet
-// that faces both directions (ci > 0, cr > 0); the division-free form of
+// Terms that depend on the pair and the material, once per (sample,
+// material): R_f(beta) and exp(-2 beta / psi).
+struct MaterialTerms {
+  double fresnel = 0.0;
+  double shadow_exp = 0.0;
+};
+MaterialTerms material_terms(const BeardMaxwell& m, const PairGeometry& g);
+
+// A_j-free facet contribution rho cos(theta_i) cos(theta_r) for a facet that
+// faces both directions (ci > 0, cr > 0); the division-free form of
 // docs/physics.md §2.
-double weighted_reflectance(const BeardMaxwell& m, const PairTerms& pt, const Vec3& normal,
-                            double ci, double cr);
+double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g,
+                            const MaterialTerms& t, const Vec3& normal, double ci, double cr);
 
 // rho in sr^-1; 0 unless the facet faces both the Sun and the observer.
 double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun, const Vec3& obs);

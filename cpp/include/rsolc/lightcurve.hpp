@@ -11,15 +11,20 @@
 namespace rsolc {
 
 // Facets regrouped by material in structure-of-arrays form, so that the
-// inner loop runs over facets sharing one set of BRDF parameters.
+// inner loop runs over facets sharing one set of BRDF parameters. With
+// merge_parallel, facets of one material with the same normal (to 1e-13)
+// are merged into one of the summed area: exact for this kernel, which sees
+// a facet only through its normal, area and material (a module that needs
+// facet positions, like self-shadowing, builds the table unmerged).
 class FacetTable {
  public:
   // normals: F x 3 unit vectors; areas: F (m^2); material: F indices in
   // [0, n_materials).
   FacetTable(const double* normals, const double* areas, const int* material, std::size_t n_facets,
-             std::size_t n_materials);
+             std::size_t n_materials, bool merge_parallel = true);
 
-  std::size_t n_facets() const { return area_.size(); }
+  std::size_t n_facets() const { return area_.size(); }  // after merging
+  std::size_t n_input_facets() const { return n_input_; }
   std::size_t n_materials() const { return group_begin_.size() - 1; }
   std::size_t group_begin(std::size_t m) const { return group_begin_[m]; }
   std::size_t group_end(std::size_t m) const { return group_begin_[m + 1]; }
@@ -31,6 +36,7 @@ class FacetTable {
  private:
   std::vector<double> nx_, ny_, nz_, area_;
   std::vector<std::size_t> group_begin_;
+  std::size_t n_input_ = 0;
 };
 
 // A batch of n_sets independent evaluations sharing one mesh. Each set has
