@@ -44,8 +44,8 @@ double fresnel_reflectance(double cos_beta, double n, double k) {
   }
   const double rs = ((c - u) * (c - u) + v * v) / ((c + u) * (c + u) + v * v);
   const double pr = nr * c, pi = ni * c;
-  const double rp = ((pr - u) * (pr - u) + (pi - v) * (pi - v)) /
-                    ((pr + u) * (pr + u) + (pi + v) * (pi + v));
+  const double rp =
+      ((pr - u) * (pr - u) + (pi - v) * (pi - v)) / ((pr + u) * (pr + u) + (pi + v) * (pi + v));
   return 0.5 * (rs + rp);
 }
 
@@ -65,8 +65,8 @@ MaterialTerms material_terms(const BeardMaxwell& m, const PairGeometry& g) {
   return {fresnel_reflectance(g.cos_beta, m.n, m.k), std::exp(-2.0 * g.beta / m.psi)};
 }
 
-double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g,
-                            const MaterialTerms& t, const Vec3& normal, double ci, double cr) {
+double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g, const MaterialTerms& t,
+                            const Vec3& normal, double ci, double cr) {
   const double q = (normal - g.half).squaredNorm();
   const double cos_n = 1.0 - 0.5 * q;
   const double sin2_n = q - 0.25 * q * q;
@@ -102,31 +102,63 @@ void beard_maxwell_batch(const BeardMaxwell& m, ConstMatrixView normals, const d
       256);
 }
 
+MeasurementSet::MeasurementSet(const double* sun, const double* obs, const double* measured,
+                               const double* weights, std::size_t n, ResidualSpace space)
+    : space_(space) {
+  const Vec3 normal(0.0, 0.0, 1.0);
+  for (std::size_t v = 0; v < n; ++v) {
+    const Vec3 s(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]);
+    const Vec3 o(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]);
+    const PairGeometry g = pair_geometry(s, o);
+    const double ci = s.z(), cr = o.z();
+    Row r;
+    r.lit = g.valid && ci > 0.0 && cr > 0.0;
+    r.ci = ci;
+    r.cr = cr;
+    r.cos_beta = g.cos_beta;
+    r.beta = g.beta;
+    const double q = (normal - g.half).squaredNorm();
+    r.cos_n = 1.0 - 0.5 * q;
+    r.sin2_n = q - 0.25 * q * q;
+    r.theta_n = 2.0 * std::asin(0.5 * std::sqrt(q));
+    r.target =
+        space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor)) : measured[v];
+    r.weight = weights ? weights[v] : 1.0;
+    rows_.push_back(r);
+  }
+}
+
+double MeasurementSet::model(const BeardMaxwell& m, std::size_t v) const {
+  const Row& r = rows_[v];
+  if (!r.lit) return 0.0;
+  const double ratio = r.theta_n / m.omega;
+  const double shadow = (1.0 + ratio * std::exp(-2.0 * r.beta / m.psi)) / (1.0 + ratio);
+  const double specular = fresnel_reflectance(r.cos_beta, m.n, m.k) * m.B * shadow * r.cos_n /
+                          (4.0 * (m.sigma * m.sigma * r.cos_n * r.cos_n + r.sin2_n));
+  return specular / (r.ci * r.cr) + m.rho_d + m.rho_v / (r.ci + r.cr);
+}
+
+double MeasurementSet::residual(const BeardMaxwell& m) const {
+  double total = 0.0;
+  for (std::size_t v = 0; v < rows_.size(); ++v) {
+    double value = model(m, v);
+    if (space_ == ResidualSpace::log) value = std::log(std::max(value, kLogFloor));
+    const double d = rows_[v].target - value;
+    total += rows_[v].weight * d * d;
+  }
+  return total;
+}
+
 void brdf_residual(const double* params, std::size_t n_sets, const double* sun, const double* obs,
                    const double* measured, const double* weights, std::size_t n_meas,
                    ResidualSpace space, double* out, int threads) {
-  const Vec3 normal(0.0, 0.0, 1.0);
-  // Measured values in the residual's space, computed once for all sets.
-  std::vector<double> target(n_meas);
-  for (std::size_t v = 0; v < n_meas; ++v)
-    target[v] =
-        space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor)) : measured[v];
+  // The geometry of every measurement, once for the whole swarm.
+  const MeasurementSet set(sun, obs, measured, weights, n_meas, space);
   parallel_for(
       n_sets, threads,
       [&](std::size_t begin, std::size_t end) {
-        for (std::size_t p = begin; p < end; ++p) {
-          const BeardMaxwell m = BeardMaxwell::from_array(params + 8 * p);
-          double total = 0.0;
-          for (std::size_t v = 0; v < n_meas; ++v) {
-            double model =
-                beard_maxwell(m, normal, Vec3(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]),
-                              Vec3(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]));
-            if (space == ResidualSpace::log) model = std::log(std::max(model, kLogFloor));
-            const double d = target[v] - model;
-            total += (weights ? weights[v] : 1.0) * d * d;
-          }
-          out[p] = total;
-        }
+        for (std::size_t p = begin; p < end; ++p)
+          out[p] = set.residual(BeardMaxwell::from_array(params + 8 * p));
       },
       1);
 }

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <limits>
 #include <map>
 
@@ -19,13 +21,19 @@ FacetTable::FacetTable(const double* normals, const double* areas, const int* ma
     require(material[j] >= 0 && static_cast<std::size_t>(material[j]) < n_materials,
             "facet " + std::to_string(j) + " has material index " + std::to_string(material[j]) +
                 ", expected 0.." + std::to_string(n_materials - 1));
-  // Facets of one material whose normals agree to 1e-13 reflect alike (the
-  // kernel sees a facet only through its normal, area and material), so
-  // they become one facet with the summed area: a flat panel cut into many
-  // triangles costs one. Keys are the normal on a 1e-13 grid; the first
-  // facet's normal is kept and areas add in file order, so the table is
-  // deterministic.
-  using Key = std::array<long long, 4>;
+  // Facets of one material with the same normal (bit for bit) reflect
+  // alike (the kernel sees a facet only through its normal, area and
+  // material), so they become one facet with the summed area: a flat panel
+  // cut into many triangles costs one. Only exact equality merges, so the
+  // result is the unmerged sum up to the rounding of the area sums (a
+  // tolerance would move facets across the horizon, where Eq. 7's
+  // first-surface term jumps). Areas add in file order: deterministic.
+  using Key = std::array<std::uint64_t, 4>;
+  auto bits = [](double x) {
+    std::uint64_t u;
+    std::memcpy(&u, &x, sizeof u);
+    return x == 0.0 ? std::uint64_t{0} : u;  // +0 and -0 alike
+  };
   std::map<Key, std::size_t> seen;
   std::vector<std::vector<std::size_t>> by_material(n_materials);
   std::vector<double> nx, ny, nz, ar;
@@ -34,8 +42,7 @@ FacetTable::FacetTable(const double* normals, const double* areas, const int* ma
     const double* n = normals + 3 * j;
     std::size_t slot = nx.size();
     if (merge_parallel) {
-      const Key key{std::llround(n[0] * 1e13), std::llround(n[1] * 1e13), std::llround(n[2] * 1e13),
-                    material[j]};
+      const Key key{bits(n[0]), bits(n[1]), bits(n[2]), static_cast<std::uint64_t>(material[j])};
       const auto [it, inserted] = seen.emplace(key, slot);
       if (!inserted) {
         ar[it->second] += areas[j];

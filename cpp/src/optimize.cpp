@@ -78,15 +78,40 @@ RefineResult refine_beard_maxwell(const std::vector<double>& x0, const std::vect
                                   const std::vector<double>& upper, const double* sun,
                                   const double* obs, const double* measured, const double* weights,
                                   std::size_t n_meas, ResidualSpace space,
-                                  const RefineOptions& options) {
-  require(x0.size() == BeardMaxwell::kParameters,
+                                  const RefineOptions& options,
+                                  const std::vector<bool>& log_scale) {
+  const std::size_t n = BeardMaxwell::kParameters;
+  require(x0.size() == n,
           "a Beard–Maxwell parameter set has 8 entries, got " + std::to_string(x0.size()));
-  auto f = [&](const double* p) {
-    double v = 0.0;
-    brdf_residual(p, 1, sun, obs, measured, weights, n_meas, space, &v, 1);
-    return v;
+  require(log_scale.empty() || log_scale.size() == n, "log_scale needs 8 entries");
+  // Parameters spanning decades (sigma, B) are searched in log10.
+  auto is_log = [&](std::size_t i) { return !log_scale.empty() && log_scale[i]; };
+  std::vector<double> v0(n), lo(n), hi(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (is_log(i)) {
+      require(lower[i] > 0.0 && x0[i] > 0.0,
+              "a log-scaled parameter needs a lower bound and start > 0 (parameter " +
+                  std::to_string(i) + ")");
+      v0[i] = std::log10(x0[i]);
+      lo[i] = std::log10(lower[i]);
+      hi[i] = std::log10(upper[i]);
+    } else {
+      v0[i] = x0[i];
+      lo[i] = lower[i];
+      hi[i] = upper[i];
+    }
+  }
+  const MeasurementSet set(sun, obs, measured, weights, n_meas, space);
+  auto to_params = [&](const double* v) {
+    double p[8];
+    for (std::size_t i = 0; i < n; ++i) p[i] = is_log(i) ? std::pow(10.0, v[i]) : v[i];
+    return BeardMaxwell::from_array(p);
   };
-  return refine_praxis(f, x0, lower, upper, options);
+  RefineResult r = refine_praxis([&](const double* v) { return set.residual(to_params(v)); }, v0,
+                                 lo, hi, options);
+  const auto best = to_params(r.x.data()).to_array();
+  r.x.assign(best.begin(), best.end());
+  return r;
 }
 
 }  // namespace rsolc

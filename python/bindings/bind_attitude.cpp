@@ -5,7 +5,7 @@
 namespace rsolc_py {
 
 namespace {
-rsolc::Vec3 vec3(const py::array& a, const char* name) {
+rsolc::Vec3 vec3(const py::object& a, const char* name) {
   auto v = array_arg<double>(a, name, {3}, "(3,)");
   return {v.data()[0], v.data()[1], v.data()[2]};
 }
@@ -14,7 +14,7 @@ rsolc::Vec3 vec3(const py::array& a, const char* name) {
 void bind_attitude(py::module_& m) {
   m.def(
       "maneuver_rate_angle",
-      [](const std::string& kind, const py::array& t, double omega0_rad_s, double half_life_s,
+      [](const std::string& kind, const py::object& t, double omega0_rad_s, double half_life_s,
          double period_s, double alpha_rad_s2, double duration_s) {
         rsolc::Maneuver man;
         man.kind = rsolc::maneuver_kind_from_name(kind);
@@ -38,7 +38,7 @@ void bind_attitude(py::module_& m) {
 
   m.def(
       "rodrigues",
-      [](const py::array& axis, const py::array& angle) {
+      [](const py::object& axis, const py::object& angle) {
         const rsolc::Vec3 k = vec3(axis, "axis");
         auto a = array_arg<double>(angle, "angle", {-1}, "(T,)");
         auto out = empty<double>({a.shape(0), 3, 3});
@@ -54,8 +54,8 @@ void bind_attitude(py::module_& m) {
 
   m.def(
       "rotate_to_mesh_frame",
-      [](const py::array& axis, const py::array& initial, const py::array& angle,
-         const py::array& vectors) {
+      [](const py::object& axis, const py::object& initial, const py::object& angle,
+         const py::object& vectors) {
         const rsolc::Vec3 k = vec3(axis, "axis");
         auto r0 = array_arg<double>(initial, "initial", {3, 3}, "(3, 3)");
         auto a = array_arg<double>(angle, "angle", {-1}, "(T,)");

@@ -7,7 +7,7 @@ namespace rsolc_py {
 void bind_brdf(py::module_& m) {
   m.def(
       "fresnel_reflectance",
-      [](const py::array& cos_beta, double n, double k) {
+      [](const py::object& cos_beta, double n, double k) {
         auto c = array_arg<double>(cos_beta, "cos_beta", {-1}, "(N,)");
         auto out = empty<double>({c.shape(0)});
         const double* in = c.data();
@@ -23,13 +23,13 @@ void bind_brdf(py::module_& m) {
 
   m.def(
       "beard_maxwell",
-      [](const py::array& params, const py::array& normals, const py::array& sun,
-         const py::array& observer, int threads) {
+      [](const py::object& params, const py::object& normals, const py::object& sun,
+         const py::object& observer, int threads) {
         auto p = array_arg<double>(params, "params", {8}, "(8,)");
         auto s = array_arg<double>(sun, "sun", {-1, 3}, "(N, 3)");
         const py::ssize_t n = s.shape(0);
         auto o = array_arg<double>(observer, "observer", {n, 3}, "(N, 3) like sun");
-        auto nr = py::reinterpret_borrow<py::array>(normals).ndim() == 1
+        auto nr = ndim_of(normals, "normals") == 1
                       ? array_arg<double>(normals, "normals", {3}, "(3,) or (N, 3)")
                       : array_arg<double>(normals, "normals", {n, 3}, "(3,) or (N, 3)");
         rsolc::ConstMatrixView nv{nr.data(), static_cast<std::size_t>(n), 3,
@@ -50,8 +50,8 @@ void bind_brdf(py::module_& m) {
 
   m.def(
       "brdf_residual",
-      [](const py::array& params, const py::array& sun, const py::array& observer,
-         const py::array& measured, const py::object& weights, bool log_space, int threads) {
+      [](const py::object& params, const py::object& sun, const py::object& observer,
+         const py::object& measured, const py::object& weights, bool log_space, int threads) {
         auto p = array_arg<double>(params, "params", {-1, 8}, "(P, 8)");
         auto s = array_arg<double>(sun, "sun", {-1, 3}, "(N, 3)");
         const py::ssize_t n = s.shape(0);

@@ -7,23 +7,21 @@ namespace rsolc_py {
 void bind_lightcurve(py::module_& m) {
   m.def(
       "reflected_intensity",
-      [](const py::array& normals, const py::array& areas, const py::array& material_index,
-         const py::array& materials, const py::array& sun, const py::array& observer, int threads,
-         bool merge_parallel) {
+      [](const py::object& normals, const py::object& areas, const py::object& material_index,
+         const py::object& materials, const py::object& sun, const py::object& observer,
+         int threads, bool merge_parallel) {
         auto nr = array_arg<double>(normals, "normals", {-1, 3}, "(F, 3)");
         const py::ssize_t f = nr.shape(0);
         auto ar = array_arg<double>(areas, "areas", {f}, "(F,) like normals");
         auto mi =
             array_arg<std::int32_t>(material_index, "material_index", {f}, "(F,) like normals");
-        const auto mat_obj = py::reinterpret_borrow<py::array>(materials);
-        const bool batched_mat = mat_obj.ndim() == 3;
+        const bool batched_mat = ndim_of(materials, "materials") == 3;
         auto mt =
             batched_mat
                 ? array_arg<double>(materials, "materials", {-1, -1, 8}, "(M, 8) or (P, M, 8)")
                 : array_arg<double>(materials, "materials", {-1, 8}, "(M, 8) or (P, M, 8)");
         const py::ssize_t n_mat = mt.shape(batched_mat ? 1 : 0);
-        const auto sun_obj = py::reinterpret_borrow<py::array>(sun);
-        const bool batched_geo = sun_obj.ndim() == 3;
+        const bool batched_geo = ndim_of(sun, "sun") == 3;
         auto s = batched_geo ? array_arg<double>(sun, "sun", {-1, -1, 3}, "(N, 3) or (P, N, 3)")
                              : array_arg<double>(sun, "sun", {-1, 3}, "(N, 3) or (P, N, 3)");
         const py::ssize_t n = s.shape(batched_geo ? 1 : 0);
@@ -73,7 +71,7 @@ void bind_lightcurve(py::module_& m) {
 
   m.def(
       "apparent_magnitude",
-      [](const py::array& intensity, const py::array& range_m) {
+      [](const py::object& intensity, const py::object& range_m) {
         auto in = array_arg<double>(intensity, "intensity", {-1}, "(N,)");
         auto r = array_arg<double>(range_m, "range_m", {in.shape(0)}, "(N,) like intensity");
         auto out = empty<double>({in.shape(0)});

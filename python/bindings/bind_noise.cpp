@@ -19,9 +19,9 @@ void bind_noise(py::module_& m) {
 
   m.def(
       "digital_counts",
-      [](const py::array& mean, const py::array& variance, std::uint64_t seed,
+      [](const py::object& mean, const py::object& variance, std::uint64_t seed,
          std::uint64_t first_curve_index, double full_well_e, int adc_bits, int threads) {
-        const bool batched = py::reinterpret_borrow<py::array>(mean).ndim() == 2;
+        const bool batched = ndim_of(mean, "mean") == 2;
         auto mu = batched ? array_arg<double>(mean, "mean", {-1, -1}, "(T,) or (C, T)")
                           : array_arg<double>(mean, "mean", {-1}, "(T,) or (C, T)");
         auto var = batched ? array_arg<double>(variance, "variance", {mu.shape(0), mu.shape(1)},

@@ -5,7 +5,7 @@
 namespace rsolc_py {
 
 namespace {
-std::vector<double> vec8(const py::array& a, const char* name) {
+std::vector<double> vec8(const py::object& a, const char* name) {
   auto v = array_arg<double>(a, name, {8}, "(8,)");
   return {v.data(), v.data() + 8};
 }
@@ -14,9 +14,10 @@ std::vector<double> vec8(const py::array& a, const char* name) {
 void bind_optimize(py::module_& m) {
   m.def(
       "refine_beard_maxwell",
-      [](const py::array& x0, const py::array& lower, const py::array& upper, const py::array& sun,
-         const py::array& observer, const py::array& measured, const py::object& weights,
-         bool log_space, double xtol_rel, double ftol_rel, int max_evaluations) {
+      [](const py::object& x0, const py::object& lower, const py::object& upper,
+         const py::object& sun, const py::object& observer, const py::object& measured,
+         const py::object& weights, bool log_space, double xtol_rel, double ftol_rel,
+         int max_evaluations, const std::vector<bool>& log_scale) {
         const auto start = vec8(x0, "x0"), lo = vec8(lower, "lower"), hi = vec8(upper, "upper");
         auto s = array_arg<double>(sun, "sun", {-1, 3}, "(N, 3)");
         const py::ssize_t n = s.shape(0);
@@ -35,7 +36,8 @@ void bind_optimize(py::module_& m) {
           py::gil_scoped_release release;
           r = rsolc::refine_beard_maxwell(
               start, lo, hi, sp, op, mp, wp, static_cast<std::size_t>(n),
-              log_space ? rsolc::ResidualSpace::log : rsolc::ResidualSpace::linear, opts);
+              log_space ? rsolc::ResidualSpace::log : rsolc::ResidualSpace::linear, opts,
+              log_scale);
         }
         py::dict out;
         out["x"] = py::array_t<double>(static_cast<py::ssize_t>(r.x.size()), r.x.data());
@@ -46,7 +48,8 @@ void bind_optimize(py::module_& m) {
       },
       py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("sun"), py::arg("observer"),
       py::arg("measured"), py::arg("weights") = py::none(), py::arg("log_space") = false,
-      py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000);
+      py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000,
+      py::arg("log_scale") = std::vector<bool>{});
 }
 
 }  // namespace rsolc_py

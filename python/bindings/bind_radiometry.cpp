@@ -6,7 +6,7 @@ namespace rsolc_py {
 
 namespace {
 template <class F>
-py::array_t<double> map_array(const py::array& a, const char* name, F&& f) {
+py::array_t<double> map_array(const py::object& a, const char* name, F&& f) {
   auto in = array_arg<double>(a, name, {-1}, "(N,)");
   auto out = empty<double>({in.shape(0)});
   for (py::ssize_t i = 0; i < in.shape(0); ++i) out.mutable_data()[i] = f(in.data()[i]);
@@ -44,18 +44,18 @@ void bind_radiometry(py::module_& m) {
   m.def("band_solar_irradiance", &rsolc::band_solar_irradiance, py::arg("lambda_lo_m"),
         py::arg("lambda_hi_m"), py::arg("t_sun_k") = rsolc::constants::t_sun_k);
   m.def(
-      "air_mass", [](const py::array& z) { return map_array(z, "zenith_rad", rsolc::air_mass); },
+      "air_mass", [](const py::object& z) { return map_array(z, "zenith_rad", rsolc::air_mass); },
       py::arg("zenith_rad"));
   m.def(
       "atmospheric_transmittance",
-      [](const py::array& z, double tau) {
+      [](const py::object& z, double tau) {
         return map_array(z, "zenith_rad",
                          [tau](double v) { return rsolc::atmospheric_transmittance(v, tau); });
       },
       py::arg("zenith_rad"), py::arg("tau_zenith"));
   m.def(
       "fried_parameter",
-      [](double r0, const py::array& z) {
+      [](double r0, const py::object& z) {
         return map_array(z, "zenith_rad", [r0](double v) { return rsolc::fried_parameter(r0, v); });
       },
       py::arg("r0_zenith_m"), py::arg("zenith_rad"));
@@ -66,9 +66,9 @@ void bind_radiometry(py::module_& m) {
 
   m.def(
       "expected_signal",
-      [](const py::array& intensity, const py::array& range_m, const py::array& zenith_rad,
-         const py::array& angular_rate_rad_s, const py::array& projected_area_m2,
-         const py::array& illumination, const rsolc::Telescope& tel, const rsolc::Atmosphere& atm,
+      [](const py::object& intensity, const py::object& range_m, const py::object& zenith_rad,
+         const py::object& angular_rate_rad_s, const py::object& projected_area_m2,
+         const py::object& illumination, const rsolc::Telescope& tel, const rsolc::Atmosphere& atm,
          int threads) {
         auto in = array_arg<double>(intensity, "intensity", {-1}, "(N,)");
         const py::ssize_t n = in.shape(0);

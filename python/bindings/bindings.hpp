@@ -52,6 +52,13 @@ py::array_t<T, py::array::c_style> array_arg(const py::handle& obj, const char* 
   return py::array_t<T, py::array::c_style>::ensure(a);
 }
 
+// The number of dimensions of an array argument (TypeError if not an array).
+inline py::ssize_t ndim_of(const py::handle& obj, const char* name) {
+  if (!py::isinstance<py::array>(obj))
+    throw py::type_error(std::string(name) + " must be a numpy array");
+  return py::reinterpret_borrow<py::array>(obj).ndim();
+}
+
 inline void require_dim(bool ok, const std::string& message) {
   if (!ok) throw py::value_error(message);
 }

@@ -83,6 +83,7 @@ def refine_beard_maxwell(
     xtol_rel: float = 1e-8,
     ftol_rel: float = 1e-12,
     max_evaluations: int = 20000,
+    log_scale: list[bool] = ...,
 ) -> dict[str, Any]: ...
 
 # radiometry

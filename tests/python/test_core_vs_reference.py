@@ -118,9 +118,7 @@ bm_params: st.SearchStrategy[Params] = st.tuples(
 
 #: log10 of the size of the perturbation off the mirror direction (None:
 #: the exact mirror direction).
-perturbations: st.SearchStrategy[float | None] = st.one_of(
-    st.none(), st.floats(-12.0, -2.0)
-)
+perturbations: st.SearchStrategy[float | None] = st.one_of(st.none(), st.floats(-12.0, -2.0))
 
 
 def near_specular(normal: Vec, sun: Vec, log_size: float | None, direction: Vec) -> tuple[F64, F64]:
@@ -218,18 +216,14 @@ def random_signal_inputs(rng: np.random.Generator, n: int) -> list[F64]:
 )
 def test_fresnel_reflectance(cos_beta: list[float], n: float, k: float) -> None:
     cb = np.array(cos_beta)
-    assert_close(
-        _core.fresnel_reflectance(cb, n, k), reference.fresnel_reflectance(cb, n, k)
-    )
+    assert_close(_core.fresnel_reflectance(cb, n, k), reference.fresnel_reflectance(cb, n, k))
 
 
 def test_fresnel_reflectance_random_batch() -> None:
     rng = np.random.default_rng(11)
     cb = rng.random(20_000)
     for n, k in zip(rng.uniform(1.1, 5.0, 10), rng.uniform(0.0, 6.0, 10), strict=True):
-        assert_close(
-            _core.fresnel_reflectance(cb, n, k), reference.fresnel_reflectance(cb, n, k)
-        )
+        assert_close(_core.fresnel_reflectance(cb, n, k), reference.fresnel_reflectance(cb, n, k))
 
 
 @HYPO
@@ -246,16 +240,12 @@ def test_beard_maxwell_random_geometry(
     sun = np.array([g[1] for g in geometry])
     obs = np.array([g[2] for g in geometry])
     nrm = normals[0] if shared_normal else normals  # (3,) broadcasts to all samples
-    assert_close(
-        _core.beard_maxwell(p, nrm, sun, obs), reference.beard_maxwell(p, nrm, sun, obs)
-    )
+    assert_close(_core.beard_maxwell(p, nrm, sun, obs), reference.beard_maxwell(p, nrm, sun, obs))
 
 
 @HYPO
 @given(params=bm_params, triples=st.lists(specular_triples(), min_size=1, max_size=16))
-def test_beard_maxwell_near_specular(
-    params: Params, triples: list[tuple[F64, F64, F64]]
-) -> None:
+def test_beard_maxwell_near_specular(params: Params, triples: list[tuple[F64, F64, F64]]) -> None:
     p = np.array(params)
     normals, sun, obs = (np.array([t[i] for t in triples]) for i in range(3))
     got = _core.beard_maxwell(p, normals, sun, obs)
@@ -315,9 +305,7 @@ def residual_cases(
 
 @HYPO
 @given(case=residual_cases(), log_space=st.booleans())
-def test_brdf_residual(
-    case: tuple[F64, F64, F64, F64, F64 | None], log_space: bool
-) -> None:
+def test_brdf_residual(case: tuple[F64, F64, F64, F64, F64 | None], log_space: bool) -> None:
     sets, sun, obs, measured, weights = case
     got = _core.brdf_residual(sets, sun, obs, measured, weights, log_space)
     assert_close(got, reference.brdf_residual(sets, sun, obs, measured, weights, log_space))
@@ -350,12 +338,27 @@ def test_brdf_residual_random_batch(log_space: bool) -> None:
     ("name", "params", "sun_deg", "obs_deg", "expected"),
     [
         # Paper Table 2; check values of ERRATA / data/README.md.
-        ("white paint, 10/10 deg specular", (1.99, 1.63, 0.15, 0.02, 0.06, 0.06, 0.02, 0.08),
-         (10.0, 0.0), (10.0, 180.0), 0.276),
-        ("aluminium, 10 deg backscatter", (3.75, 4.47, 0.15, 0.13, 0.04, 0.01, 0.004, 0.003),
-         (10.0, 0.0), (10.0, 0.0), 0.037),
-        ("aluminium, 10/10 deg specular", (3.75, 4.47, 0.15, 0.13, 0.04, 0.01, 0.004, 0.003),
-         (10.0, 0.0), (10.0, 180.0), 0.080),
+        (
+            "white paint, 10/10 deg specular",
+            (1.99, 1.63, 0.15, 0.02, 0.06, 0.06, 0.02, 0.08),
+            (10.0, 0.0),
+            (10.0, 180.0),
+            0.276,
+        ),
+        (
+            "aluminium, 10 deg backscatter",
+            (3.75, 4.47, 0.15, 0.13, 0.04, 0.01, 0.004, 0.003),
+            (10.0, 0.0),
+            (10.0, 0.0),
+            0.037,
+        ),
+        (
+            "aluminium, 10/10 deg specular",
+            (3.75, 4.47, 0.15, 0.13, 0.04, 0.01, 0.004, 0.003),
+            (10.0, 0.0),
+            (10.0, 180.0),
+            0.080,
+        ),
     ],
 )
 def test_table2_check_values(
@@ -396,6 +399,12 @@ def kernel_cases(draw: st.DrawFn) -> KernelCase:
     layout = draw(st.sampled_from(["single", "materials", "geometry", "both"]))
     sets = draw(st.integers(1, 3))
     normals = np.array(draw(st.lists(unit_vectors, min_size=n_fac, max_size=n_fac)))
+    # Some facets share another's normal bit for bit, as coplanar triangles of
+    # a flat panel do: with merge_parallel the engine merges those of one
+    # material into one facet, which must not change the results.
+    for j in range(1, n_fac):
+        if draw(st.booleans()):
+            normals[j] = normals[draw(st.integers(0, j - 1))]
     # Facet areas 0 or 1e-9 .. 2 m^2: a subnormal area (< 2.2e-308 m^2) loses
     # bits in the engine's one-division form A (x / y), no physics.
     facet_areas = st.one_of(st.just(0.0), st.floats(1e-9, 2.0))
@@ -417,7 +426,9 @@ def kernel_cases(draw: st.DrawFn) -> KernelCase:
             else:  # near the mirror direction of one facet
                 facet = draw(st.integers(0, n_fac - 1))
                 sun[p, t], obs[p, t] = near_specular(
-                    tuple(normals[facet]), draw(unit_vectors), draw(perturbations),
+                    tuple(normals[facet]),
+                    draw(unit_vectors),
+                    draw(perturbations),
                     draw(unit_vectors),
                 )
     if layout not in ("materials", "both"):
@@ -427,9 +438,11 @@ def kernel_cases(draw: st.DrawFn) -> KernelCase:
     return normals, areas, index, materials, sun, obs, layout
 
 
-def check_kernel_against_reference(case: KernelCase) -> None:
+def check_kernel_against_reference(case: KernelCase, merge_parallel: bool) -> None:
     normals, areas, index, materials, sun, obs, layout = case
-    got = _core.reflected_intensity(normals, areas, index, materials, sun, obs)
+    got = _core.reflected_intensity(
+        normals, areas, index, materials, sun, obs, merge_parallel=merge_parallel
+    )
     if layout == "single":
         want = reference.reflected_intensity(normals, areas, index, materials, sun, obs)
         for name, g, w in zip(("intensity", "material_area", "projected"), got, want, strict=True):
@@ -449,13 +462,14 @@ def check_kernel_against_reference(case: KernelCase) -> None:
 
 
 @HYPO
-@given(case=kernel_cases())
-def test_reflected_intensity(case: KernelCase) -> None:
-    check_kernel_against_reference(case)
+@given(case=kernel_cases(), merge_parallel=st.booleans())
+def test_reflected_intensity(case: KernelCase, merge_parallel: bool) -> None:
+    check_kernel_against_reference(case, merge_parallel)
 
 
+@pytest.mark.parametrize("merge_parallel", [True, False])
 @pytest.mark.parametrize("layout", ["single", "materials", "geometry", "both"])
-def test_reflected_intensity_random_batch(layout: str) -> None:
+def test_reflected_intensity_random_batch(layout: str, merge_parallel: bool) -> None:
     rng = np.random.default_rng(31)
     n_fac, n_mat, n_smp, sets = 220, 3, 400, 3
     normals = random_units(rng, (n_fac,))
@@ -466,7 +480,44 @@ def test_reflected_intensity_random_batch(layout: str) -> None:
     materials = random_params(rng, mat_shape)
     sun = random_units(rng, geo_shape)
     obs = random_units(rng, geo_shape)
-    check_kernel_against_reference((normals, areas, index, materials, sun, obs, layout))
+    normals[::4] = normals[1::4]  # a quarter of the facets share a normal
+    check_kernel_against_reference(
+        (normals, areas, index, materials, sun, obs, layout), merge_parallel
+    )
+
+
+@pytest.mark.parametrize("merge_parallel", [True, False])
+@pytest.mark.parametrize(
+    ("tilt", "sun", "obs"),
+    [
+        # Sun grazing at cos_i = 1e-6 (a 1e-13 merge was off by 2e-8 in Eq. 9).
+        (4e-14, (-math.sqrt(1.0 - 1e-12), 0.0, 1e-6), (0.0, math.sqrt(0.75), 0.5)),
+        # Sun grazing at cos_i = 1e-14: only the first facet is lit.
+        (4e-14, (-math.sqrt(1.0 - 1e-28), 0.0, 1e-14), (0.0, math.sqrt(0.75), 0.5)),
+        # Seen edge-on, normals one ulp apart: only the second facet is seen.
+        (2.220446049250313e-16, (0.0, 0.0, 1.0), (1.0, 0.0, 0.0)),
+    ],
+    ids=["sun-1e-6", "sun-1e-14", "edge-on"],
+)
+def test_reflected_intensity_nearly_parallel_facets(
+    tilt: float, sun: Vec, obs: Vec, merge_parallel: bool
+) -> None:
+    # Two facets of one material, the second tilted by ``tilt`` rad about y
+    # (about as far apart as the normals of coplanar triangles can be), at
+    # the terminator. merge_parallel must keep them apart: merged, one of
+    # them would cross the horizon, where Eq. 7's first-surface term jumps.
+    tilted = np.array([tilt, 0.0, 1.0])
+    normals = np.stack([Z_AXIS, tilted / np.linalg.norm(tilted)])
+    areas = np.ones(2)
+    index = np.zeros(2, dtype=np.int32)
+    materials = np.array([[1.99, 1.63, 0.15, 0.02, 0.06, 0.06, 0.02, 0.08]])
+    s, o = np.array([sun]), np.array([obs])
+    got = _core.reflected_intensity(
+        normals, areas, index, materials, s, o, merge_parallel=merge_parallel
+    )
+    want = reference.reflected_intensity(normals, areas, index, materials, s, o)
+    for name, g, w in zip(("intensity", "material_area", "projected"), got, want, strict=True):
+        assert_close(g, w, what=name)
 
 
 def test_reflected_intensity_empty_inputs() -> None:
@@ -580,8 +631,8 @@ angle_lists = st.lists(st.floats(-1000.0, 1000.0), min_size=0, max_size=20)
 @given(axis=axes, angles=angle_lists)
 def test_rodrigues(axis: Vec, angles: list[float]) -> None:
     k, theta = np.array(axis), np.array(angles)
-    # Entries are sums of terms of size <= 1 that cancel to ~0 (off-diagonal
-    # entries at small angles, for instance): the floor is 1e-14 of 1.
+    # Entries are sums of terms of size <= 2 that cancel to ~0 (off-diagonal
+    # entries at small angles, for instance): the floor is 1e-14 of that scale.
     assert_close(_core.rodrigues(k, theta), reference.rodrigues(k, theta), atol=CANCEL)
 
 
@@ -661,9 +712,7 @@ def test_air_mass_transmittance_fried(z: list[float], tau: float, r0: float) -> 
         reference.atmospheric_transmittance(zen, tau),
         what="atmospheric_transmittance",
     )
-    assert_close(
-        _core.fried_parameter(r0, zen), reference.fried_parameter(r0, zen), what="fried"
-    )
+    assert_close(_core.fried_parameter(r0, zen), reference.fried_parameter(r0, zen), what="fried")
 
 
 def test_atmosphere_random_batch() -> None:
@@ -717,14 +766,18 @@ def test_expected_signal_default_instrument() -> None:
 @HYPO_FEW
 @given(seed=st.integers(0, 2**64 - 1), curve=st.integers(0, 2**64 - 1), n=st.integers(0, 300))
 def test_standard_normal(seed: int, curve: int, n: int) -> None:
-    assert_close(
-        _core.standard_normal(seed, curve, n), reference.standard_normal(seed, curve, n)
-    )
+    assert_close(_core.standard_normal(seed, curve, n), reference.standard_normal(seed, curve, n))
 
 
 def assert_counts_match(
-    signal: F64, counts: NDArray[np.int64], mean: F64, variance: F64,
-    seed: int, curve: int, full_well: float, bits: int,
+    signal: F64,
+    counts: NDArray[np.int64],
+    mean: F64,
+    variance: F64,
+    seed: int,
+    curve: int,
+    full_well: float,
+    bits: int,
 ) -> None:
     """One curve's draw against the reference.
 
@@ -811,9 +864,7 @@ def _thread_cases() -> dict[str, Callable[[int], tuple[NDArray[np.generic], ...]
             _core.brdf_residual(sets, sun[:300], obs[:300], measured, threads=th),
         ),
         "brdf_residual_log": lambda th: (
-            _core.brdf_residual(
-                sets, sun[:300], obs[:300], measured, log_space=True, threads=th
-            ),
+            _core.brdf_residual(sets, sun[:300], obs[:300], measured, log_space=True, threads=th),
         ),
         "reflected_intensity": lambda th: _core.reflected_intensity(
             fac_normals, areas, index, materials, sun, obs, threads=th

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <cstddef>
+#include <vector>
 
 #include "rsolc/types.hpp"
 
@@ -42,8 +43,8 @@ MaterialTerms material_terms(const BeardMaxwell& m, const PairGeometry& g);
 // A_j-free facet contribution rho cos(theta_i) cos(theta_r) for a facet that
 // faces both directions (ci > 0, cr > 0); the division-free form of
 // docs/physics.md §2.
-double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g,
-                            const MaterialTerms& t, const Vec3& normal, double ci, double cr);
+double weighted_reflectance(const BeardMaxwell& m, const PairGeometry& g, const MaterialTerms& t,
+                            const Vec3& normal, double ci, double cr);
 
 // rho in sr^-1; 0 unless the facet faces both the Sun and the observer.
 double beard_maxwell(const BeardMaxwell& m, const Vec3& normal, const Vec3& sun, const Vec3& obs);
@@ -52,6 +53,28 @@ enum class ResidualSpace { linear, log };
 
 // Lower floor for ln(rho) in the log-space residual (sr^-1).
 constexpr double kLogFloor = 1e-12;
+
+// Measurements taken with the surface normal along +z, with every
+// geometry-only term of Eq. 7 computed once, so that evaluating a
+// parameter set costs one Fresnel term and one exponential per row.
+class MeasurementSet {
+ public:
+  // sun, obs: n x 3 unit vectors; weights may be null (all 1).
+  MeasurementSet(const double* sun, const double* obs, const double* measured,
+                 const double* weights, std::size_t n, ResidualSpace space);
+  std::size_t size() const { return rows_.size(); }
+  double model(const BeardMaxwell& m, std::size_t row) const;  // rho, sr^-1
+  double residual(const BeardMaxwell& m) const;                // Eq. 8
+
+ private:
+  struct Row {
+    bool lit = false;
+    double ci = 0, cr = 0, cos_beta = 0, beta = 0, cos_n = 0, sin2_n = 0, theta_n = 0;
+    double target = 0, weight = 1;
+  };
+  std::vector<Row> rows_;
+  ResidualSpace space_;
+};
 
 // Eq. 8 residual for P parameter sets (params: P x 8) against N measurements
 // taken with the surface normal along +z. weights may be null (all 1).

@@ -12,8 +12,8 @@ namespace rsolc {
 
 // Facets regrouped by material in structure-of-arrays form, so that the
 // inner loop runs over facets sharing one set of BRDF parameters. With
-// merge_parallel, facets of one material with the same normal (to 1e-13)
-// are merged into one of the summed area: exact for this kernel, which sees
+// merge_parallel, facets of one material with the same normal (bit for
+// bit) are merged into one of the summed area: exact for this kernel, which sees
 // a facet only through its normal, area and material (a module that needs
 // facet positions, like self-shadowing, builds the table unmerged).
 class FacetTable {

@@ -30,11 +30,13 @@ RefineResult refine_praxis(const std::function<double(const double*)>& f,
                            const std::vector<double>& x0, const std::vector<double>& lower,
                            const std::vector<double>& upper, const RefineOptions& options);
 
-// Eq. 8 refinement of one Beard–Maxwell parameter set.
+// Eq. 8 refinement of one Beard–Maxwell parameter set. Entries flagged in
+// log_scale (empty: none) are searched in log10 between their bounds.
 RefineResult refine_beard_maxwell(const std::vector<double>& x0, const std::vector<double>& lower,
                                   const std::vector<double>& upper, const double* sun,
                                   const double* obs, const double* measured, const double* weights,
                                   std::size_t n_meas, ResidualSpace space,
-                                  const RefineOptions& options);
+                                  const RefineOptions& options,
+                                  const std::vector<bool>& log_scale = {});
 
 }  // namespace rsolc

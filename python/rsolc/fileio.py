@@ -1,0 +1,48 @@
+"""Writing outputs safely: the one way rsolc publishes a file.
+
+Everything is written to a temporary file beside the target and renamed
+into place, so an interrupted run never leaves a half-written output.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+from rsolc.errors import InputError
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]:
+    """Yield a temporary path; on success rename it to ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The final output.
+    overwrite : bool
+        If False, an existing ``path`` is an InputError (before any work).
+
+    Yields
+    ------
+    Path
+        Where to write. It is removed if the block raises.
+    """
+    target = Path(path)
+    if not overwrite and target.exists():
+        raise InputError("output exists; pass --overwrite to replace it", path=target)
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise InputError("output directory does not exist", path=directory)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    try:
+        yield tmp
+        os.replace(tmp, target)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
