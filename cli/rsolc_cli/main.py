@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 import click
@@ -128,6 +129,245 @@ def mesh_info(
     )
     for name, area in info["area_m2"].items():
         click.echo(f"  {name:<16}{area:.6f} m^2")
+
+
+def _parse_bound(text: str) -> tuple[str, float, float]:
+    from rsolc.errors import InputError
+    from rsolc.materials import PARAMETER_NAMES
+
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi = (float(v) for v in rng.split(":", 1))
+    except ValueError:
+        raise InputError(
+            f"--bound {text!r}: expected NAME=LOWER:UPPER, e.g. sigma=0.001:1"
+        ) from None
+    if name not in PARAMETER_NAMES:
+        raise InputError(
+            f"--bound {text!r}: unknown parameter; expected one of {', '.join(PARAMETER_NAMES)}"
+        )
+    return name, lo, hi
+
+
+@cli.command("fit-brdf")
+@click.argument("measurements", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the fitted material as JSON (usable in a material table).",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["auto", "csv", "lumos"]),
+    default="auto",
+    show_default=True,
+    help="Input format (auto-detected by default).",
+)
+@click.option(
+    "--drop-bad",
+    is_flag=True,
+    help="Drop and count bad rows (non-finite, zenith >= 90, negative) instead of failing.",
+)
+@click.option(
+    "--space",
+    type=click.Choice(["log", "linear"]),
+    default="log",
+    show_default=True,
+    help="Residual space: squared error of ln(rho), or the paper's Eq. 8.",
+)
+@click.option("--particles", default=1000, show_default=True, type=click.IntRange(2))
+@click.option("--iterations", default=100, show_default=True, type=click.IntRange(1))
+@click.option("--c1", default=0.5, show_default=True, help="PSO cognitive parameter.")
+@click.option("--c2", default=0.3, show_default=True, help="PSO social parameter.")
+@click.option("--w", default=0.9, show_default=True, help="PSO inertia weight.")
+@click.option(
+    "--bounds",
+    "bounds_name",
+    type=click.Choice(["default", "paper"]),
+    default="default",
+    show_default=True,
+    help="Search box: rsolc's (glossy-capable) or the paper's.",
+)
+@click.option(
+    "--bound",
+    "bound_overrides",
+    multiple=True,
+    metavar="NAME=LO:HI",
+    help="Override one parameter's bounds (repeatable).",
+)
+@click.option("--no-refine", is_flag=True, help="Skip the PRAXIS refinement.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
+@click.option(
+    "--runs",
+    default=1,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Independent swarms (paper Fig. 5); the best is kept.",
+)
+@click.option(
+    "--runs-plot",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="With --runs > 1: kernel densities of n and k (PNG/PDF).",
+)
+@click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+@click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def fit_brdf(
+    measurements: str,
+    output: str | None,
+    fmt: str,
+    drop_bad: bool,
+    space: str,
+    particles: int,
+    iterations: int,
+    c1: float,
+    c2: float,
+    w: float,
+    bounds_name: str,
+    bound_overrides: tuple[str, ...],
+    no_refine: bool,
+    seed: int,
+    runs: int,
+    runs_plot: str | None,
+    overwrite: bool,
+    as_json: bool,
+    quiet: bool,
+) -> None:
+    """Fit Beard–Maxwell parameters to BRDF measurements: PSO, then PRAXIS.
+
+    MEASUREMENTS is a standard CSV (theta_i,phi_i,theta_r,phi_r,brdf[,weight])
+    or a LUMOS lab file (docs/formats.md).
+
+    \b
+    Example:
+      rsolc fit-brdf data/brdf/synthetic_aluminum.csv -o aluminum.json --seed 1
+      rsolc fit-brdf scan.txt --format lumos --drop-bad --runs 20 --runs-plot runs.png
+    """
+    from rsolc.brdf_data import read_measurements
+    from rsolc.brdf_fit import DEFAULT_BOUNDS, PAPER_BOUNDS, FitSettings, best_run, fit_runs
+    from rsolc.fileio import atomic_output
+
+    if output is not None and not overwrite and Path(output).exists():
+        from rsolc.errors import InputError
+
+        raise InputError("output exists; pass --overwrite to replace it", path=output)
+    if runs_plot is not None and Path(runs_plot).suffix.lower() not in (".png", ".pdf"):
+        from rsolc.errors import InputError
+
+        raise InputError("plot output must end in .png or .pdf", path=runs_plot)
+    bounds = PAPER_BOUNDS if bounds_name == "paper" else DEFAULT_BOUNDS
+    for text in bound_overrides:
+        name, lo, hi = _parse_bound(text)
+        bounds = bounds.with_bound(name, lo, hi)
+    meas = read_measurements(measurements, fmt=fmt, drop_bad=drop_bad)
+    settings = FitSettings(
+        particles=particles,
+        iterations=iterations,
+        c1=c1,
+        c2=c2,
+        w=w,
+        space=space,
+        bounds=bounds,
+        refine=not no_refine,
+    )
+    if not quiet and not as_json:
+        for note in meas.notes:
+            click.echo(f"note: {note}", err=True)
+        for why, count in meas.dropped.items():
+            click.echo(f"dropped {count} rows: {why}", err=True)
+    if runs > 1 and not quiet and not as_json:
+        with click.progressbar(length=runs, label="fitting", file=sys.stderr) as bar:
+            results = fit_runs(meas, settings, runs, seed=seed, on_run=lambda _: bar.update(1))
+    else:
+        results = fit_runs(meas, settings, runs, seed=seed)
+    best = best_run(results)
+    doc = best.to_json()
+    doc["dropped_rows"] = meas.dropped
+    if runs > 1:
+        doc["runs"] = [{**r.to_json(), "settings": None} for r in results]
+    if output is not None:
+        with atomic_output(output) as tmp:
+            tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    if runs_plot is not None:
+        from rsolc.plots import plot_fit_runs
+
+        plot_fit_runs(results, runs_plot, title=f"{Path(measurements).name}: {runs} runs")
+    if as_json:
+        click.echo(json.dumps(doc, indent=2))
+        return
+    m = best.metrics["powell"]
+    click.echo(
+        f"Beard–Maxwell fit of {measurements}: {best.n_measurements} measurements, "
+        f"{space} space, seed {seed}, run {best.run} of {runs}"
+    )
+    for name, value in zip(
+        ("n", "k", "σ", "ψ", "Ω", "B", "ρ_D", "ρ_V"), best.material.to_array(), strict=True
+    ):
+        click.echo(f"  {name:<6}{value:>12.5g}")
+    click.echo(f"  RMSE after PSO      {best.rmse_pso:>10.4g} sr^-1 (Eq. 8, linear)")
+    click.echo(f"  RMSE after Powell   {best.rmse_powell:>10.4g} sr^-1")
+    click.echo(f"  log-space RMSE      {m['rmse_log']:>10.4g}")
+    click.echo(f"  median rel. error   {m['median_relative_error']:>10.4g}")
+    if output is not None:
+        click.echo(f"wrote {output}")
+    if runs_plot is not None:
+        click.echo(f"wrote {runs_plot}")
+
+
+@cli.group()
+def plot() -> None:
+    """Draw figures (PNG or PDF by the output's suffix).
+
+    \b
+    Example:
+      rsolc plot brdf aluminum.json --theta-i 10 --theta-i 50 -o brdf.png
+    """
+
+
+@plot.command("brdf")
+@click.argument("material", type=click.Path(dir_okay=False))
+@click.option(
+    "--theta-i",
+    "theta_i",
+    type=float,
+    multiple=True,
+    required=True,
+    help="Incidence zenith angle in degrees (repeatable).",
+)
+@click.option(
+    "--data",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Measurements to overlay (standard CSV or LUMOS).",
+)
+@click.option("--drop-bad", is_flag=True, help="Drop bad rows of --data instead of failing.")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), default="brdf.png", show_default=True
+)
+def plot_brdf_cmd(
+    material: str, theta_i: tuple[float, ...], data: str | None, drop_bad: bool, output: str
+) -> None:
+    """Render a fitted material's BRDF over viewing directions (paper Fig. 6).
+
+    MATERIAL is a JSON written by fit-brdf (or any JSON with the eight keys).
+
+    \b
+    Example:
+      rsolc plot brdf aluminum.json --theta-i 10 --theta-i 50 \\
+          --data data/brdf/synthetic_aluminum.csv -o aluminum.png
+    """
+    from rsolc.brdf_data import read_measurements
+    from rsolc.materials import read_material_json
+    from rsolc.plots import plot_brdf
+
+    mat = read_material_json(material)
+    meas = read_measurements(data, drop_bad=drop_bad) if data else None
+    out = plot_brdf(mat, theta_i, output, data=meas, title=Path(material).name)
+    click.echo(f"wrote {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "fastmath.hpp"
 #include "rsolc/parallel.hpp"
 
 namespace rsolc {
@@ -25,28 +26,34 @@ std::array<double, BeardMaxwell::kParameters> BeardMaxwell::to_array() const {
   return {n, k, sigma, psi, omega, B, rho_d, rho_v};
 }
 
-double fresnel_reflectance(double cos_beta, double n, double k) {
-  // Real arithmetic for the complex Fresnel coefficients of n* = n + ik:
-  // w = sqrt(n*^2 - sin^2 beta) = u + iv on the principal branch (u >= 0;
-  // v >= 0 since Im n*^2 = 2nk >= 0), each root taken where it is stable.
-  const double c = cos_beta;
-  const double nr = n * n - k * k;  // Re n*^2
-  const double ni = 2.0 * n * k;    // Im n*^2
-  const double a = nr - std::max(0.0, 1.0 - c * c);
+namespace {
+
+// R_f(beta) for n*^2 = nr + i ni (nr = n^2 - k^2, ni = 2nk >= 0), in real
+// arithmetic and without branches (used in vector loops). w = sqrt(n*^2 -
+// sin^2 beta) = u + iv on the principal branch: with z = a + i ni,
+// t = sqrt((|z| + |a|)/2) is u when a >= 0 and v otherwise, and the other
+// root is ni / (2t), each where it is stable.
+inline double fresnel_from_index(double c, double sin2, double nr, double ni) {
+  const double a = nr - sin2;
   const double r = std::sqrt(a * a + ni * ni);
-  double u, v;
-  if (a >= 0.0) {
-    u = std::sqrt(0.5 * (r + a));
-    v = u > 0.0 ? 0.5 * ni / u : 0.0;
-  } else {
-    v = std::sqrt(0.5 * (r - a));
-    u = 0.5 * ni / v;
-  }
-  const double rs = ((c - u) * (c - u) + v * v) / ((c + u) * (c + u) + v * v);
+  const double t = std::sqrt(0.5 * (r + std::abs(a)));
+  const double other = t > 0.0 ? 0.5 * ni / t : 0.0;
+  const bool pos = a >= 0.0;
+  const double u = pos ? t : other;
+  const double v = pos ? other : t;
   const double pr = nr * c, pi = ni * c;
-  const double rp =
-      ((pr - u) * (pr - u) + (pi - v) * (pi - v)) / ((pr + u) * (pr + u) + (pi + v) * (pi + v));
-  return 0.5 * (rs + rp);
+  const double rs_num = (c - u) * (c - u) + v * v;
+  const double rs_den = (c + u) * (c + u) + v * v;
+  const double rp_num = (pr - u) * (pr - u) + (pi - v) * (pi - v);
+  const double rp_den = (pr + u) * (pr + u) + (pi + v) * (pi + v);
+  return 0.5 * (rs_num * rp_den + rp_num * rs_den) / (rs_den * rp_den);
+}
+
+}  // namespace
+
+double fresnel_reflectance(double cos_beta, double n, double k) {
+  return fresnel_from_index(cos_beta, std::max(0.0, 1.0 - cos_beta * cos_beta), n * n - k * k,
+                            2.0 * n * k);
 }
 
 PairGeometry pair_geometry(const Vec3& sun, const Vec3& obs) {
@@ -106,46 +113,100 @@ MeasurementSet::MeasurementSet(const double* sun, const double* obs, const doubl
                                const double* weights, std::size_t n, ResidualSpace space)
     : space_(space) {
   const Vec3 normal(0.0, 0.0, 1.0);
-  for (std::size_t v = 0; v < n; ++v) {
-    const Vec3 s(sun[3 * v], sun[3 * v + 1], sun[3 * v + 2]);
-    const Vec3 o(obs[3 * v], obs[3 * v + 1], obs[3 * v + 2]);
+  auto resize = [n](std::vector<double>& v) { v.assign(n, 0.0); };
+  for (auto* v : {&lit_, &inv_cc_, &inv_sum_, &cos_beta_, &sin2_beta_, &two_beta_, &theta_n_,
+                  &cos_n_, &cos2_n_, &sin2_n_, &target_, &weight_})
+    resize(*v);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3 s(sun[3 * i], sun[3 * i + 1], sun[3 * i + 2]);
+    const Vec3 o(obs[3 * i], obs[3 * i + 1], obs[3 * i + 2]);
     const PairGeometry g = pair_geometry(s, o);
     const double ci = s.z(), cr = o.z();
-    Row r;
-    r.lit = g.valid && ci > 0.0 && cr > 0.0;
-    r.ci = ci;
-    r.cr = cr;
-    r.cos_beta = g.cos_beta;
-    r.beta = g.beta;
+    const bool lit = g.valid && ci > 0.0 && cr > 0.0;
     const double q = (normal - g.half).squaredNorm();
-    r.cos_n = 1.0 - 0.5 * q;
-    r.sin2_n = q - 0.25 * q * q;
-    r.theta_n = 2.0 * std::asin(0.5 * std::sqrt(q));
-    r.target =
-        space == ResidualSpace::log ? std::log(std::max(measured[v], kLogFloor)) : measured[v];
-    r.weight = weights ? weights[v] : 1.0;
-    rows_.push_back(r);
+    const double cos_n = 1.0 - 0.5 * q;
+    lit_[i] = lit ? 1.0 : 0.0;
+    // Unlit rows get harmless finite values; their model is masked to 0.
+    inv_cc_[i] = lit ? 1.0 / (ci * cr) : 0.0;
+    inv_sum_[i] = lit ? 1.0 / (ci + cr) : 0.0;
+    cos_beta_[i] = g.cos_beta;
+    sin2_beta_[i] = std::max(0.0, 1.0 - g.cos_beta * g.cos_beta);
+    two_beta_[i] = 2.0 * g.beta;
+    theta_n_[i] = 2.0 * std::asin(0.5 * std::sqrt(q));
+    cos_n_[i] = cos_n;
+    cos2_n_[i] = cos_n * cos_n;
+    sin2_n_[i] = q - 0.25 * q * q;
+    target_[i] =
+        space == ResidualSpace::log ? std::log(std::max(measured[i], kLogFloor)) : measured[i];
+    weight_[i] = weights ? weights[i] : 1.0;
   }
 }
 
-double MeasurementSet::model(const BeardMaxwell& m, std::size_t v) const {
-  const Row& r = rows_[v];
-  if (!r.lit) return 0.0;
-  const double ratio = r.theta_n / m.omega;
-  const double shadow = (1.0 + ratio * std::exp(-2.0 * r.beta / m.psi)) / (1.0 + ratio);
-  const double specular = fresnel_reflectance(r.cos_beta, m.n, m.k) * m.B * shadow * r.cos_n /
-                          (4.0 * (m.sigma * m.sigma * r.cos_n * r.cos_n + r.sin2_n));
-  return specular / (r.ci * r.cr) + m.rho_d + m.rho_v / (r.ci + r.cr);
+namespace {
+
+// The geometry columns of a MeasurementSet, as plain pointers.
+struct Columns {
+  const double *lit, *inv_cc, *inv_sum, *cos_beta, *sin2_beta, *two_beta, *theta_n, *cos_n, *cos2_n,
+      *sin2_n, *target, *weight;
+};
+
+// Mode 0: rho; 1: w (target - rho)^2; 2: w (target - ln max(rho, floor))^2.
+template <int Mode>
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void evaluate_rows(const BeardMaxwell& m, const Columns& c, std::size_t n, double* out) {
+  const double nr = m.n * m.n - m.k * m.k, ni = 2.0 * m.n * m.k;
+  const double inv_omega = 1.0 / m.omega, inv_psi = 1.0 / m.psi;
+  const double sigma2 = m.sigma * m.sigma, quarter_b = 0.25 * m.B;
+  const double rho_d = m.rho_d, rho_v = m.rho_v;
+#pragma omp simd
+  for (std::size_t i = 0; i < n; ++i) {
+    const double fresnel = fresnel_from_index(c.cos_beta[i], c.sin2_beta[i], nr, ni);
+    const double ratio = c.theta_n[i] * inv_omega;
+    const double e = fastmath::exp(-c.two_beta[i] * inv_psi);
+    // R_f B S cos(theta_n) / (4 (sigma^2 cos^2 + sin^2)) / (ci cr), one division.
+    const double spec = fresnel * quarter_b * c.cos_n[i] * (1.0 + ratio * e) * c.inv_cc[i] /
+                        ((sigma2 * c.cos2_n[i] + c.sin2_n[i]) * (1.0 + ratio));
+    const double rho = c.lit[i] * (spec + rho_d + rho_v * c.inv_sum[i]);
+    if constexpr (Mode == 0) {
+      out[i] = rho;
+    } else if constexpr (Mode == 1) {
+      const double d = c.target[i] - rho;
+      out[i] = c.weight[i] * d * d;
+    } else {
+      const double d = c.target[i] - fastmath::log(rho > kLogFloor ? rho : kLogFloor);
+      out[i] = c.weight[i] * d * d;
+    }
+  }
+}
+
+}  // namespace
+
+void MeasurementSet::evaluate(const BeardMaxwell& m, double* out, bool squared_residual) const {
+  const Columns c{lit_.data(),       inv_cc_.data(),   inv_sum_.data(), cos_beta_.data(),
+                  sin2_beta_.data(), two_beta_.data(), theta_n_.data(), cos_n_.data(),
+                  cos2_n_.data(),    sin2_n_.data(),   target_.data(),  weight_.data()};
+  if (!squared_residual)
+    evaluate_rows<0>(m, c, size(), out);
+  else if (space_ == ResidualSpace::log)
+    evaluate_rows<2>(m, c, size(), out);
+  else
+    evaluate_rows<1>(m, c, size(), out);
+}
+
+double MeasurementSet::model(const BeardMaxwell& m, std::size_t row) const {
+  std::vector<double> all(size());
+  evaluate(m, all.data(), false);
+  return all[row];
 }
 
 double MeasurementSet::residual(const BeardMaxwell& m) const {
-  double total = 0.0;
-  for (std::size_t v = 0; v < rows_.size(); ++v) {
-    double value = model(m, v);
-    if (space_ == ResidualSpace::log) value = std::log(std::max(value, kLogFloor));
-    const double d = rows_[v].target - value;
-    total += rows_[v].weight * d * d;
-  }
+  thread_local std::vector<double> terms;
+  terms.resize(size());
+  evaluate(m, terms.data(), true);
+  double total = 0.0;  // in row order: the same on every machine
+  for (double t : terms) total += t;
   return total;
 }
 

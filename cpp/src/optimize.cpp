@@ -58,6 +58,7 @@ RefineResult refine_praxis(const std::function<double(const double*)>& f,
   for (std::size_t i = 0; i < n; ++i) u[i] = map.to_u(x0[i], i);
   const double best = f(x0.data());
   double value = best;
+  nlopt::srand(options.seed);
   try {
     result.status = static_cast<int>(opt.optimize(u, value));
   } catch (const nlopt::roundoff_limited&) {

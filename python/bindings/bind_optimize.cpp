@@ -17,7 +17,7 @@ void bind_optimize(py::module_& m) {
       [](const py::object& x0, const py::object& lower, const py::object& upper,
          const py::object& sun, const py::object& observer, const py::object& measured,
          const py::object& weights, bool log_space, double xtol_rel, double ftol_rel,
-         int max_evaluations, const std::vector<bool>& log_scale) {
+         int max_evaluations, const std::vector<bool>& log_scale, unsigned long seed) {
         const auto start = vec8(x0, "x0"), lo = vec8(lower, "lower"), hi = vec8(upper, "upper");
         auto s = array_arg<double>(sun, "sun", {-1, 3}, "(N, 3)");
         const py::ssize_t n = s.shape(0);
@@ -30,6 +30,7 @@ void bind_optimize(py::module_& m) {
         opts.xtol_rel = xtol_rel;
         opts.ftol_rel = ftol_rel;
         opts.max_evaluations = max_evaluations;
+        opts.seed = seed;
         rsolc::RefineResult r;
         const double *sp = s.data(), *op = o.data(), *mp = meas.data();
         {
@@ -49,7 +50,7 @@ void bind_optimize(py::module_& m) {
       py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("sun"), py::arg("observer"),
       py::arg("measured"), py::arg("weights") = py::none(), py::arg("log_space") = false,
       py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000,
-      py::arg("log_scale") = std::vector<bool>{});
+      py::arg("log_scale") = std::vector<bool>{}, py::arg("seed") = 0);
 }
 
 }  // namespace rsolc_py

@@ -84,6 +84,7 @@ def refine_beard_maxwell(
     ftol_rel: float = 1e-12,
     max_evaluations: int = 20000,
     log_scale: list[bool] = ...,
+    seed: int = 0,
 ) -> dict[str, Any]: ...
 
 # radiometry

@@ -15,6 +15,7 @@ side of the plane.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -72,24 +73,45 @@ def _unit(theta_deg: F64, phi_deg: F64) -> F64:
 def _numbers(
     text: str, path: Path, line: int, names: tuple[str, ...], sep: str | None
 ) -> list[float]:
-    parts = [p.strip() for p in text.split(sep)] if sep else text.split()
-    if len(parts) != len(names):
+    """Parse one data line; errors give the 1-based column of the bad field."""
+    pattern = r"[^,]+" if sep == "," else r"\S+"
+    fields = [(m.group(), m.start()) for m in re.finditer(pattern, text)]
+    if len(fields) != len(names):
         raise InputError(
-            f"expected {len(names)} values ({', '.join(names)}), got {len(parts)}",
+            f"expected {len(names)} values ({', '.join(names)}), got {len(fields)}",
             path=path,
             line=line,
         )
     values = []
-    column = 1
-    for name, part in zip(names, parts, strict=True):
+    for name, (raw, start) in zip(names, fields, strict=True):
+        part = raw.strip()
         try:
             values.append(float(part))
         except ValueError:
+            column = start + (len(raw) - len(raw.lstrip())) + 1
             raise InputError(
                 f"{name}: expected a number, got {part!r}", path=path, line=line, column=column
             ) from None
-        column += len(part) + 1
     return values
+
+
+def _row_problem(row: NDArray[np.float64], names: tuple[str, ...]) -> tuple[str, str] | None:
+    """(kind, message) of what is wrong with a row, or None: the kind counts
+    dropped rows, the message names the value."""
+    for name, value in zip(names, row, strict=True):
+        if not math.isfinite(value):
+            return f"non-finite {name}", f"{name} is not finite ({value})"
+    for name, value in ((names[0], row[0]), (names[2], row[2])):
+        if not 0.0 <= value < 90.0:
+            return (
+                f"{name} outside [0, 90)",
+                f"{name} = {value:g} deg; zenith angles must be in [0, 90)",
+            )
+    if row[4] < 0.0:
+        return "negative brdf", f"brdf = {row[4]:g} is negative"
+    if len(row) > 5 and row[5] < 0.0:
+        return "negative weight", f"weight = {row[5]:g} is negative"
+    return None
 
 
 def _validate(
@@ -104,28 +126,15 @@ def _validate(
     dropped: dict[str, int] = {}
     keep = np.ones(len(rows), dtype=bool)
     for i, row in enumerate(data):
-        reason = None
-        for name, value in zip(names, row, strict=True):
-            if not math.isfinite(value):
-                reason = f"{name} is not finite ({value})"
-                break
-        else:
-            bad_i, bad_r = not 0.0 <= row[0] < 90.0, not 0.0 <= row[2] < 90.0
-            if bad_i or bad_r:
-                which, value = ("theta_i", row[0]) if bad_i else ("theta_r", row[2])
-                reason = f"{which} = {value:g} deg; zenith angles must be in [0, 90)"
-            elif row[4] < 0.0:
-                reason = f"brdf = {row[4]:g} is negative"
-            elif len(row) > 5 and row[5] < 0.0:
-                reason = f"weight = {row[5]:g} is negative"
-        if reason is None:
+        problem = _row_problem(row, names)
+        if problem is None:
             continue
+        kind, detail = problem
         if not drop_bad:
             raise InputError(
-                f"{reason} (use --drop-bad to drop such rows)", path=path, line=lines[i]
+                f"{detail} (use --drop-bad to drop such rows)", path=path, line=lines[i]
             )
-        key = reason.split(" ")[0]
-        dropped[key] = dropped.get(key, 0) + 1
+        dropped[kind] = dropped.get(kind, 0) + 1
         keep[i] = False
     return data[keep], dropped
 
@@ -151,7 +160,7 @@ def read_standard_csv(path: str | Path, *, drop_bad: bool = False) -> BrdfMeasur
                 )
             header = cols
             continue
-        rows.append(_numbers(line, p, number, header, ","))
+        rows.append(_numbers(raw, p, number, header, ","))
         lines.append(number)
     if header is None or not rows:
         raise InputError("no measurements found", path=p)
@@ -187,21 +196,30 @@ def read_lumos(path: str | Path, *, drop_bad: bool = False) -> BrdfMeasurements:
                 ) from None
             notes.append(f"line {number}: header without '#' skipped: {line!r}")
             continue
-        rows.append(_numbers(line, p, number, names, None))
+        rows.append(_numbers(raw, p, number, names, None))
         lines.append(number)
     if not rows:
         raise InputError("no measurements found", path=p)
     raw_rows = np.array(rows, dtype=np.float64)
-    converted = np.column_stack(
-        [
-            np.abs(raw_rows[:, 0]),
-            np.mod(raw_rows[:, 1] + np.where(raw_rows[:, 0] < 0, 180.0, 0.0), 360.0),
-            np.abs(raw_rows[:, 2]),
-            np.mod(raw_rows[:, 3] + np.where(raw_rows[:, 2] < 0, 180.0, 0.0), 360.0),
-            raw_rows[:, 4],
-        ]
+    with np.errstate(invalid="ignore"):  # non-finite rows are reported by _validate
+        converted = np.column_stack(
+            [
+                np.abs(raw_rows[:, 0]),
+                np.mod(raw_rows[:, 1] + np.where(raw_rows[:, 0] < 0, 180.0, 0.0), 360.0),
+                np.abs(raw_rows[:, 2]),
+                np.mod(raw_rows[:, 3] + np.where(raw_rows[:, 2] < 0, 180.0, 0.0), 360.0),
+                raw_rows[:, 4],
+            ]
+        )
+    # Errors name both conventions: the standard column and the file's own.
+    lumos_names = (
+        "theta_i (LUMOS phi_i)",
+        "phi_i (LUMOS theta_i)",
+        "theta_r (LUMOS |phi_o|)",
+        "phi_r (LUMOS theta_o)",
+        "brdf",
     )
-    data, dropped = _validate(converted.tolist(), lines, p, drop_bad, STANDARD_COLUMNS)
+    data, dropped = _validate(converted.tolist(), lines, p, drop_bad, lumos_names)
     return _make(data, np.ones(data.shape[0]), p, dropped, tuple(notes))
 
 

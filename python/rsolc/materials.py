@@ -123,6 +123,12 @@ def load_material_table(path: str | Path) -> MaterialTable:
     return MaterialTable(tuple(names), tuple(materials), tuple(sources))
 
 
+def read_material_json(path: str | Path) -> BeardMaxwell:
+    """A material from a JSON file with the eight keys (as ``rsolc fit-brdf`` writes)."""
+    p = Path(path)
+    return BeardMaxwell.from_mapping(_read_json(p), p.stem, p)
+
+
 def _read_json(path: Path) -> dict[str, Any]:
     try:
         data = json.loads(path.read_text(encoding="utf-8"))

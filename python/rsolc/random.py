@@ -8,7 +8,9 @@ Nothing depends on the number of workers or the order of work.
 
 from __future__ import annotations
 
+import contextlib
 import zlib
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -41,3 +43,19 @@ def generator(seed: int, curve_index: int, stream: str) -> np.random.Generator:
         raise ValueError(msg)
     sequence = np.random.SeedSequence([seed, curve_index, stream_id(stream)])
     return np.random.Generator(np.random.PCG64(sequence))
+
+
+@contextlib.contextmanager
+def seeded_global_numpy(seed: int, curve_index: int, stream: str) -> Iterator[None]:
+    """Seed NumPy's legacy global generator for code that only uses it.
+
+    PySwarms draws from ``np.random`` directly; inside this block it is
+    seeded from the same ``(seed, index, stream)`` key as everything else,
+    and the caller's global state is restored afterwards.
+    """
+    state = np.random.get_state()  # noqa: NPY002 - PySwarms only reads the global generator
+    np.random.seed(int(generator(seed, curve_index, stream).integers(2**32)))  # noqa: NPY002
+    try:
+        yield
+    finally:
+        np.random.set_state(state)  # noqa: NPY002

@@ -62,17 +62,16 @@ class MeasurementSet {
   // sun, obs: n x 3 unit vectors; weights may be null (all 1).
   MeasurementSet(const double* sun, const double* obs, const double* measured,
                  const double* weights, std::size_t n, ResidualSpace space);
-  std::size_t size() const { return rows_.size(); }
-  double model(const BeardMaxwell& m, std::size_t row) const;  // rho, sr^-1
+  std::size_t size() const { return lit_.size(); }
+  double model(const BeardMaxwell& m, std::size_t row) const;  // rho, sr^-1 (slow: tests)
   double residual(const BeardMaxwell& m) const;                // Eq. 8
 
  private:
-  struct Row {
-    bool lit = false;
-    double ci = 0, cr = 0, cos_beta = 0, beta = 0, cos_n = 0, sin2_n = 0, theta_n = 0;
-    double target = 0, weight = 1;
-  };
-  std::vector<Row> rows_;
+  // rho (squared_residual false) or w (target - model)^2 per row into out.
+  void evaluate(const BeardMaxwell& m, double* out, bool squared_residual) const;
+  // Geometry-only terms per row, structure of arrays for the vector loop.
+  std::vector<double> lit_, inv_cc_, inv_sum_, cos_beta_, sin2_beta_, two_beta_, theta_n_, cos_n_,
+      cos2_n_, sin2_n_, target_, weight_;
   ResidualSpace space_;
 };
 

@@ -21,6 +21,9 @@ struct RefineOptions {
   double xtol_rel = 1e-8;
   double ftol_rel = 1e-12;
   int max_evaluations = 20000;
+  // PRAXIS takes random steps when it stalls; NLopt's generator is seeded
+  // with this before each run, so a refinement repeats exactly.
+  unsigned long seed = 0;
 };
 
 // Minimises f over the box [lower, upper]. PRAXIS is unconstrained, so the
