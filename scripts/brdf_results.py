@@ -52,7 +52,6 @@ def held_out(name: str, fitted: BeardMaxwell) -> float:
     return float(np.median(np.abs(got - want) / want))
 
 
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--runs", type=int, default=20)
@@ -60,23 +59,31 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     print("# fit-brdf results\n")
-    print(f"Made by `.venv/bin/python scripts/brdf_results.py --runs {args.runs} --seed "
-          f"{args.seed}` on {platform.machine()} ({platform.platform()}); every fit is "
-          f"{args.runs} independent swarms of 1000 particles x 100 iterations (c1 = 0.5, "
-          f"c2 = 0.3, w = 0.9, rsolc's default bounds) and PRAXIS, best run kept; the "
-          "same fits come from `rsolc fit-brdf FILE --space SPACE --runs N --seed S`.\n")
+    print(
+        f"Made by `.venv/bin/python scripts/brdf_results.py --runs {args.runs} --seed "
+        f"{args.seed}` on {platform.machine()} ({platform.platform()}); every fit is "
+        f"{args.runs} independent swarms of 1000 particles x 100 iterations (c1 = 0.5, "
+        f"c2 = 0.3, w = 0.9, rsolc's default bounds) and PRAXIS, best run kept; the "
+        "same fits come from `rsolc fit-brdf FILE --space SPACE --runs N --seed S`.\n"
+    )
     print("## Synthetic sets from Table 2 (linear space, the paper's Eq. 8)\n")
-    print("| set | rows | RMSE after PSO | after PRAXIS | paper after PSO | paper after "
-          "Powell | held-out median rel. error vs truth |")
+    print(
+        "| set | rows | RMSE after PSO | after PRAXIS | paper after PSO | paper after "
+        "Powell | held-out median rel. error vs truth |"
+    )
     print("|---|---|---|---|---|---|---|")
     for name in ("white_paint", "aluminum", "solar_panel"):
         meas = read_standard_csv(data_path("brdf", f"synthetic_{name}.csv"))
         best = best_run(fit_runs(meas, FitSettings(space="linear"), args.runs, seed=args.seed))
         ho = held_out(name, best.material)
-        print(f"| synthetic_{name} | {len(meas)} | {best.rmse_pso:.3g} | {best.rmse_powell:.3g} "
-              f"| {PAPER[name][0]} | {PAPER[name][1]} | {ho:.4f} |")
-    print("\nThe synthetic sets carry 3 % multiplicative and 1e-4 sr^-1 additive noise "
-          "(data/brdf/README.md), so an RMSE at the noise level is the floor.\n")
+        print(
+            f"| synthetic_{name} | {len(meas)} | {best.rmse_pso:.3g} | {best.rmse_powell:.3g} "
+            f"| {PAPER[name][0]} | {PAPER[name][1]} | {ho:.4f} |"
+        )
+    print(
+        "\nThe synthetic sets carry 3 % multiplicative and 1e-4 sr^-1 additive noise "
+        "(data/brdf/README.md), so an RMSE at the noise level is the floor.\n"
+    )
     print("## Real scans: Beard–Maxwell against ABg and Phong\n")
     print("| scan | rows | model | fitted in | RMSE (sr^-1) | log RMSE | median rel. error |")
     print("|---|---|---|---|---|---|---|")
@@ -86,14 +93,18 @@ def main() -> None:
         for space in ("log", "linear"):
             best = best_run(fit_runs(meas, FitSettings(space=space), args.runs, seed=args.seed))
             m = best.metrics["powell"]
-            print(f"| {name} | {len(meas)} | Beard–Maxwell | {space} | {m['rmse_linear']:.4g} | "
-                  f"{m['rmse_log']:.3f} | {m['median_relative_error']:.3f} |")
+            print(
+                f"| {name} | {len(meas)} | Beard–Maxwell | {space} | {m['rmse_linear']:.4g} | "
+                f"{m['rmse_log']:.3f} | {m['median_relative_error']:.3f} |"
+            )
         for label, fitter in (("ABg", fit_abg), ("Phong", fit_phong)):
             for space in ("log", "linear"):
                 fit = fitter(meas, space=space)
                 m = fit_metrics(evaluate_fit(fit, sun, obs), meas)
-                print(f"| {name} | {len(meas)} | {label} | {space} | {m['rmse_linear']:.4g} | "
-                      f"{m['rmse_log']:.3f} | {m['median_relative_error']:.3f} |")
+                print(
+                    f"| {name} | {len(meas)} | {label} | {space} | {m['rmse_linear']:.4g} | "
+                    f"{m['rmse_log']:.3f} | {m['median_relative_error']:.3f} |"
+                )
     print(f"\n(total {time.perf_counter() - t0:.0f} s)")
 
 
