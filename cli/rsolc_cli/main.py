@@ -318,6 +318,81 @@ def fit_brdf(
         click.echo(f"wrote {runs_plot}")
 
 
+@cli.command()
+@click.option("-n", "--curves", "n_curves", default=7500, show_default=True,
+              type=click.IntRange(1), help="Number of curves (classes drawn in turn: balanced).")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
+              help="The dataset (HDF5).")
+@click.option("--duration", "duration_s", default=120.0, show_default=True,
+              type=click.FloatRange(min=1.0), help="Curve length T_s in seconds.")
+@click.option("--rate", "rate_hz", default=10.0, show_default=True,
+              type=click.FloatRange(min=0.1), help="Sampling rate in Hz.")
+@click.option("--classes", default=",".join(("accelerating", "inactive", "stabilizing", "tumbling")),
+              show_default=True, help="Comma-separated classes to draw.")
+@click.option("--tle", type=click.Path(dir_okay=False), default=None,
+              help="TLE history (default: the shipped CryoSat-2 2010-2022).")
+@click.option("--site", type=click.Path(dir_okay=False), default=None,
+              help="Site profile (default: Atlanta, GA).")
+@click.option("--telescope", type=click.Path(dir_okay=False), default=None,
+              help="Telescope profile (default: the shipped 0.25 m).")
+@click.option("--mesh", type=click.Path(dir_okay=False), default=None,
+              help="Satellite mesh (default: the 1.5U CubeSat).")
+@click.option("--materials", type=click.Path(dir_okay=False), default=None,
+              help="Material table (default: Table 2).")
+@click.option("--min-elevation", "min_elevation_deg", default=30.0, show_default=True,
+              type=click.FloatRange(0.0, 89.0), help="Lowest elevation of a pass, deg.")
+@click.option("--max-sun-altitude", "max_sun_altitude_deg", default=-12.0, show_default=True,
+              type=click.FloatRange(-90.0, 0.0), help="The site is dark below this, deg.")
+@click.option("--start", default=None, help="Only passes after this UTC time (ISO-8601).")
+@click.option("--end", default=None, help="Only passes before this UTC time (ISO-8601).")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(1),
+              help="Local worker processes.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Run on an existing dask.distributed scheduler (tcp://host:port).")
+@click.option("--cache-dir", type=click.Path(file_okay=False), default=None,
+              help="Where pass catalogues are cached (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).")
+@click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+@click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
+def simulate(n_curves: int, seed: int, output: str, duration_s: float, rate_hz: float,
+             classes: str, tle: str | None, site: str | None, telescope: str | None,
+             mesh: str | None, materials: str | None, min_elevation_deg: float,
+             max_sun_altitude_deg: float, start: str | None, end: str | None, workers: int,
+             scheduler: str | None, cache_dir: str | None, overwrite: bool, quiet: bool) -> None:
+    """Simulate a labelled dataset of light curves from TLE passes (HDF5).
+
+    Each curve: a visible, sunlit pass over a dark site, a 120 s window, a
+    random orientation and axis, and one of the four maneuver classes with
+    parameters from the paper's ranges. Interrupted runs resume.
+
+    \b
+    Example:
+      rsolc simulate -n 7500 --seed 1 -o data.h5 --workers 2
+      rsolc simulate -n 200 --classes inactive,tumbling -o small.h5
+    """
+    from rsolc.dataset import prepare_job, simulate_dataset
+    from rsolc.errors import InputError
+    from rsolc.simulate import SimulationConfig
+
+    if Path(output).exists() and not overwrite:
+        raise InputError("output exists; pass --overwrite to replace it", path=output)
+    cfg = SimulationConfig(n_curves=n_curves, seed=seed, duration_s=duration_s, rate_hz=rate_hz,
+                           classes=tuple(c.strip() for c in classes.split(",") if c.strip()))
+    say = (lambda msg: None) if quiet else (lambda msg: click.echo(msg, err=True))
+    inputs = prepare_job(tle=tle, site=site, telescope=telescope, mesh=mesh, materials=materials,
+                         min_elevation_deg=min_elevation_deg,
+                         max_sun_altitude_deg=max_sun_altitude_deg, start=start, end=end,
+                         cache_dir=cache_dir, say=say)
+    if quiet:
+        simulate_dataset(cfg, inputs, output, workers=workers, scheduler=scheduler,
+                         overwrite=overwrite)
+    else:
+        with click.progressbar(length=n_curves, label="simulating", file=sys.stderr) as bar:
+            simulate_dataset(cfg, inputs, output, workers=workers, scheduler=scheduler,
+                             overwrite=overwrite, on_progress=bar.update)
+    click.echo(f"wrote {output} ({n_curves} curves x {cfg.n_samples} samples)")
+
+
 @cli.group()
 def plot() -> None:
     """Draw figures (PNG or PDF by the output's suffix).
@@ -367,6 +442,45 @@ def plot_brdf_cmd(
     mat = read_material_json(material)
     meas = read_measurements(data, drop_bad=drop_bad) if data else None
     out = plot_brdf(mat, theta_i, output, data=meas, title=Path(material).name)
+    click.echo(f"wrote {out}")
+
+
+@plot.command("curve")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("--index", "-i", default=0, show_default=True, type=click.IntRange(0),
+              help="Curve index in a dataset (ignored for a recording).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default="curve.png",
+              show_default=True)
+def plot_curve_cmd(file: str, index: int, output: str) -> None:
+    """Draw one curve as the paper's Figs. 7-10 (dataset HDF5 or ECSV recording).
+
+    \b
+    Example:
+      rsolc plot curve data.h5 --index 3 -o curve3.png
+      rsolc plot curve recording.ecsv -o rec.pdf
+    """
+    from rsolc.plots import plot_curve
+    from rsolc.recording import load_curve
+
+    out = plot_curve(load_curve(file, index), output)
+    click.echo(f"wrote {out}")
+
+
+@plot.command("dataset")
+@click.argument("file", type=click.Path(dir_okay=False))
+@click.option("-o", "--output", type=click.Path(dir_okay=False), default="dataset.png",
+              show_default=True)
+def plot_dataset_cmd(file: str, output: str) -> None:
+    """Class balance, peak-SNR histogram and the pass-geometry maps of Fig. 4.
+
+    \b
+    Example:
+      rsolc plot dataset data.h5 -o data.png
+    """
+    from rsolc.dataset import read_dataset
+    from rsolc.plots import plot_dataset
+
+    out = plot_dataset(read_dataset(file), output)
     click.echo(f"wrote {out}")
 
 
