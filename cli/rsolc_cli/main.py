@@ -33,10 +33,10 @@ def cli() -> None:
 @click.option(
     "--curves",
     "-n",
-    default=4,
+    default=40,
     show_default=True,
-    type=click.IntRange(1, 10_000),
-    help="Number of curves (cycling through the four classes).",
+    type=click.IntRange(4, 10_000),
+    help="Number of curves (the four classes in turn).",
 )
 @click.option(
     "--seed",
@@ -45,34 +45,62 @@ def cli() -> None:
     type=click.IntRange(0),
     help="Seed; curve i's draws depend only on (seed, i).",
 )
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="out/demo",
+    show_default=True,
+    help="Where the dataset, figures and recording go.",
+)
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(1))
+@click.option(
+    "--cache-dir",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Pass-catalogue cache (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as JSON.")
-def demo(curves: int, seed: int, as_json: bool) -> None:
-    """Simulate a few curves of the shipped CubeSat and summarise them.
+def demo(
+    curves: int, seed: int, out_dir: str, workers: int, cache_dir: str | None, as_json: bool
+) -> None:
+    """The main job: a small labelled dataset on the shipped defaults, and its plots.
 
-    Uses the shipped mesh, material table, telescope and site on synthetic
-    overhead passes (one maneuver class per curve).
+    Simulates the shipped 1.5U CubeSat on CryoSat-2 passes over Atlanta in
+    2015 (telescope, site and materials as shipped), writes the dataset, an
+    overview figure, one figure per class and an ECSV recording, and prints
+    a table of the curves and where the files are.
 
     \b
     Example:
-      rsolc demo --curves 4 --seed 0 --json
+      rsolc demo --curves 40 --seed 0 --out out/demo
     """
     from rsolc.demo import run_demo
 
-    rows = run_demo(curves, seed)
-    if as_json:
-        click.echo(json.dumps([r.as_dict() for r in rows], indent=2))
-        return
-    header = (
-        f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
-        f"{'peak SNR':>10}{'med DC':>9}{'mag min':>9}{'mag max':>9}"
+    say = None if as_json else (lambda msg: click.echo(msg, err=True))
+    result = run_demo(
+        out_dir, n_curves=curves, seed=seed, workers=workers, cache_dir=cache_dir, say=say
     )
-    click.echo(header)
-    for r in rows:
+    if as_json:
+        click.echo(
+            json.dumps(
+                {"curves": [r.as_dict() for r in result.rows], "files": result.files}, indent=2
+            )
+        )
+        return
+    click.echo(
+        f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
+        f"{'peak SNR':>10}{'peaks':>6}{'med DC':>9}  split"
+    )
+    for r in result.rows:
         click.echo(
             f"{r.index:>3} {r.label:<13}{r.kind:<23}{r.omega0_deg_s:>9.1f}"
-            f"{r.max_elevation_deg:>8.1f}{r.peak_snr:>10.1f}{r.median_counts:>9.0f}"
-            f"{r.brightest_mag:>9.2f}{r.faintest_mag:>9.2f}"
+            f"{r.max_elevation_deg:>8.1f}{r.peak_snr:>10.1f}{r.magnitude_peaks:>6d}"
+            f"{r.median_counts:>9.0f}  {r.split}"
         )
+    click.echo("files:")
+    for name, path in result.files.items():
+        click.echo(f"  {name:<22}{path}")
 
 
 @cli.command("mesh-info")
@@ -319,46 +347,132 @@ def fit_brdf(
 
 
 @cli.command()
-@click.option("-n", "--curves", "n_curves", default=7500, show_default=True,
-              type=click.IntRange(1), help="Number of curves (classes drawn in turn: balanced).")
+@click.option(
+    "-n",
+    "--curves",
+    "n_curves",
+    default=7500,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Number of curves (classes drawn in turn: balanced).",
+)
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), required=True,
-              help="The dataset (HDF5).")
-@click.option("--duration", "duration_s", default=120.0, show_default=True,
-              type=click.FloatRange(min=1.0), help="Curve length T_s in seconds.")
-@click.option("--rate", "rate_hz", default=10.0, show_default=True,
-              type=click.FloatRange(min=0.1), help="Sampling rate in Hz.")
-@click.option("--classes", default=",".join(("accelerating", "inactive", "stabilizing", "tumbling")),
-              show_default=True, help="Comma-separated classes to draw.")
-@click.option("--tle", type=click.Path(dir_okay=False), default=None,
-              help="TLE history (default: the shipped CryoSat-2 2010-2022).")
-@click.option("--site", type=click.Path(dir_okay=False), default=None,
-              help="Site profile (default: Atlanta, GA).")
-@click.option("--telescope", type=click.Path(dir_okay=False), default=None,
-              help="Telescope profile (default: the shipped 0.25 m).")
-@click.option("--mesh", type=click.Path(dir_okay=False), default=None,
-              help="Satellite mesh (default: the 1.5U CubeSat).")
-@click.option("--materials", type=click.Path(dir_okay=False), default=None,
-              help="Material table (default: Table 2).")
-@click.option("--min-elevation", "min_elevation_deg", default=30.0, show_default=True,
-              type=click.FloatRange(0.0, 89.0), help="Lowest elevation of a pass, deg.")
-@click.option("--max-sun-altitude", "max_sun_altitude_deg", default=-12.0, show_default=True,
-              type=click.FloatRange(-90.0, 0.0), help="The site is dark below this, deg.")
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), required=True, help="The dataset (HDF5)."
+)
+@click.option(
+    "--duration",
+    "duration_s",
+    default=120.0,
+    show_default=True,
+    type=click.FloatRange(min=1.0),
+    help="Curve length T_s in seconds.",
+)
+@click.option(
+    "--rate",
+    "rate_hz",
+    default=10.0,
+    show_default=True,
+    type=click.FloatRange(min=0.1),
+    help="Sampling rate in Hz.",
+)
+@click.option(
+    "--classes",
+    default=",".join(("accelerating", "inactive", "stabilizing", "tumbling")),
+    show_default=True,
+    help="Comma-separated classes to draw.",
+)
+@click.option(
+    "--tle",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="TLE history (default: the shipped CryoSat-2 2010-2022).",
+)
+@click.option(
+    "--site",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Site profile (default: Atlanta, GA).",
+)
+@click.option(
+    "--telescope",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Telescope profile (default: the shipped 0.25 m).",
+)
+@click.option(
+    "--mesh",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Satellite mesh (default: the 1.5U CubeSat).",
+)
+@click.option(
+    "--materials",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Material table (default: Table 2).",
+)
+@click.option(
+    "--min-elevation",
+    "min_elevation_deg",
+    default=30.0,
+    show_default=True,
+    type=click.FloatRange(0.0, 89.0),
+    help="Lowest elevation of a pass, deg.",
+)
+@click.option(
+    "--max-sun-altitude",
+    "max_sun_altitude_deg",
+    default=-12.0,
+    show_default=True,
+    type=click.FloatRange(-90.0, 0.0),
+    help="The site is dark below this, deg.",
+)
 @click.option("--start", default=None, help="Only passes after this UTC time (ISO-8601).")
 @click.option("--end", default=None, help="Only passes before this UTC time (ISO-8601).")
-@click.option("--workers", default=1, show_default=True, type=click.IntRange(1),
-              help="Local worker processes.")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Run on an existing dask.distributed scheduler (tcp://host:port).")
-@click.option("--cache-dir", type=click.Path(file_okay=False), default=None,
-              help="Where pass catalogues are cached (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).")
+@click.option(
+    "--workers",
+    default=1,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Local worker processes.",
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Run on an existing dask.distributed scheduler (tcp://host:port).",
+)
+@click.option(
+    "--cache-dir",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Where pass catalogues are cached (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).",
+)
 @click.option("--overwrite", is_flag=True, help="Replace an existing output.")
 @click.option("--quiet", "-q", is_flag=True, help="No progress bar.")
-def simulate(n_curves: int, seed: int, output: str, duration_s: float, rate_hz: float,
-             classes: str, tle: str | None, site: str | None, telescope: str | None,
-             mesh: str | None, materials: str | None, min_elevation_deg: float,
-             max_sun_altitude_deg: float, start: str | None, end: str | None, workers: int,
-             scheduler: str | None, cache_dir: str | None, overwrite: bool, quiet: bool) -> None:
+def simulate(
+    n_curves: int,
+    seed: int,
+    output: str,
+    duration_s: float,
+    rate_hz: float,
+    classes: str,
+    tle: str | None,
+    site: str | None,
+    telescope: str | None,
+    mesh: str | None,
+    materials: str | None,
+    min_elevation_deg: float,
+    max_sun_altitude_deg: float,
+    start: str | None,
+    end: str | None,
+    workers: int,
+    scheduler: str | None,
+    cache_dir: str | None,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
     """Simulate a labelled dataset of light curves from TLE passes (HDF5).
 
     Each curve: a visible, sunlit pass over a dark site, a 120 s window, a
@@ -376,21 +490,63 @@ def simulate(n_curves: int, seed: int, output: str, duration_s: float, rate_hz: 
 
     if Path(output).exists() and not overwrite:
         raise InputError("output exists; pass --overwrite to replace it", path=output)
-    cfg = SimulationConfig(n_curves=n_curves, seed=seed, duration_s=duration_s, rate_hz=rate_hz,
-                           classes=tuple(c.strip() for c in classes.split(",") if c.strip()))
+    cfg = SimulationConfig(
+        n_curves=n_curves,
+        seed=seed,
+        duration_s=duration_s,
+        rate_hz=rate_hz,
+        classes=tuple(c.strip() for c in classes.split(",") if c.strip()),
+    )
     say = (lambda msg: None) if quiet else (lambda msg: click.echo(msg, err=True))
-    inputs = prepare_job(tle=tle, site=site, telescope=telescope, mesh=mesh, materials=materials,
-                         min_elevation_deg=min_elevation_deg,
-                         max_sun_altitude_deg=max_sun_altitude_deg, start=start, end=end,
-                         cache_dir=cache_dir, say=say)
+    inputs = prepare_job(
+        tle=tle,
+        site=site,
+        telescope=telescope,
+        mesh=mesh,
+        materials=materials,
+        min_elevation_deg=min_elevation_deg,
+        max_sun_altitude_deg=max_sun_altitude_deg,
+        start=start,
+        end=end,
+        cache_dir=cache_dir,
+        say=say,
+    )
     if quiet:
-        simulate_dataset(cfg, inputs, output, workers=workers, scheduler=scheduler,
-                         overwrite=overwrite)
+        simulate_dataset(
+            cfg, inputs, output, workers=workers, scheduler=scheduler, overwrite=overwrite
+        )
     else:
         with click.progressbar(length=n_curves, label="simulating", file=sys.stderr) as bar:
-            simulate_dataset(cfg, inputs, output, workers=workers, scheduler=scheduler,
-                             overwrite=overwrite, on_progress=bar.update)
+            simulate_dataset(
+                cfg,
+                inputs,
+                output,
+                workers=workers,
+                scheduler=scheduler,
+                overwrite=overwrite,
+                on_progress=bar.update,
+            )
     click.echo(f"wrote {output} ({n_curves} curves x {cfg.n_samples} samples)")
+
+
+@cli.command("export-curve")
+@click.argument("dataset", type=click.Path(dir_okay=False))
+@click.option("--index", "-i", default=0, show_default=True, type=click.IntRange(0))
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), required=True, help="The recording (.ecsv)."
+)
+@click.option("--overwrite", is_flag=True, help="Replace an existing output.")
+def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> None:
+    """Write one simulated curve as an ECSV recording (docs/formats.md).
+
+    \b
+    Example:
+      rsolc export-curve data.h5 --index 7 -o curve7.ecsv
+    """
+    from rsolc.dataset import export_curve
+
+    out = export_curve(dataset, index, output, overwrite=overwrite)
+    click.echo(f"wrote {out}")
 
 
 @cli.group()
@@ -447,10 +603,17 @@ def plot_brdf_cmd(
 
 @plot.command("curve")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("--index", "-i", default=0, show_default=True, type=click.IntRange(0),
-              help="Curve index in a dataset (ignored for a recording).")
-@click.option("-o", "--output", type=click.Path(dir_okay=False), default="curve.png",
-              show_default=True)
+@click.option(
+    "--index",
+    "-i",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Curve index in a dataset (ignored for a recording).",
+)
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), default="curve.png", show_default=True
+)
 def plot_curve_cmd(file: str, index: int, output: str) -> None:
     """Draw one curve as the paper's Figs. 7-10 (dataset HDF5 or ECSV recording).
 
@@ -468,8 +631,9 @@ def plot_curve_cmd(file: str, index: int, output: str) -> None:
 
 @plot.command("dataset")
 @click.argument("file", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False), default="dataset.png",
-              show_default=True)
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), default="dataset.png", show_default=True
+)
 def plot_dataset_cmd(file: str, output: str) -> None:
     """Class balance, peak-SNR histogram and the pass-geometry maps of Fig. 4.
 

@@ -40,10 +40,88 @@ class JobInputs:
     materials: str
     telescope: str
     site: str
+    tle: str
 
     def digest(self) -> dict[str, str]:
         """SHA-256 of each input file."""
         return {k: _sha256(Path(v)) for k, v in self.__dict__.items()}
+
+
+def _iso_to_unix(text: str | None, option: str) -> float | None:
+    if text is None:
+        return None
+    from rsolc.recording import parse_utc
+
+    try:
+        return parse_utc(text).timestamp()
+    except ValueError:
+        raise InputError(
+            f"{option} {text!r}: expected an ISO-8601 UTC time, e.g. 2015-06-01T00:00:00Z"
+        ) from None
+
+
+def prepare_job(
+    *,
+    tle: str | None = None,
+    site: str | None = None,
+    telescope: str | None = None,
+    mesh: str | None = None,
+    materials: str | None = None,
+    min_elevation_deg: float = 30.0,
+    max_sun_altitude_deg: float = -12.0,
+    start: str | None = None,
+    end: str | None = None,
+    cache_dir: str | None = None,
+    say: Callable[[str], None] = lambda _: None,
+) -> JobInputs:
+    """Check every input, find (or load the cached) passes, and name the files of a job.
+
+    ``None`` takes the shipped default for each file. Profiles and the mesh
+    are loaded here, so that a bad input fails before any work.
+    """
+    from rsolc.materials import load_material_table
+    from rsolc.model import load_satellite
+    from rsolc.passes import cache_key, cached_passes, default_cache_dir
+    from rsolc.paths import (
+        DEFAULT_MATERIALS,
+        DEFAULT_MESH,
+        DEFAULT_SITE,
+        DEFAULT_TELESCOPE,
+        DEFAULT_TLE,
+        data_path,
+    )
+    from rsolc.profiles import load_site, load_telescope
+
+    paths = {
+        "tle": Path(tle) if tle else data_path(DEFAULT_TLE),
+        "site": Path(site) if site else data_path(DEFAULT_SITE),
+        "telescope": Path(telescope) if telescope else data_path(DEFAULT_TELESCOPE),
+        "mesh": Path(mesh) if mesh else data_path(DEFAULT_MESH),
+        "materials": Path(materials) if materials else data_path(DEFAULT_MATERIALS),
+    }
+    site_profile = load_site(paths["site"])
+    load_telescope(paths["telescope"])
+    load_satellite(paths["mesh"], load_material_table(paths["materials"]))
+    kw: dict[str, Any] = {
+        "min_elevation_deg": min_elevation_deg,
+        "max_sun_altitude_deg": max_sun_altitude_deg,
+    }
+    start_unix, end_unix = _iso_to_unix(start, "--start"), _iso_to_unix(end, "--end")
+    if start_unix is not None:
+        kw["start_unix"] = start_unix
+    if end_unix is not None:
+        kw["end_unix"] = end_unix
+    directory = Path(cache_dir).expanduser() if cache_dir else default_cache_dir()
+    raw = paths["tle"].read_bytes() if paths["tle"].is_file() else b""
+    target = directory / f"passes-{cache_key(raw, site_profile, kw)}.h5"
+    if not target.is_file():
+        say(
+            f"finding passes in {paths['tle'].name} over {site_profile.name} "
+            "(once; cached for later runs) ..."
+        )
+    catalog = cached_passes(paths["tle"], site_profile, cache_dir=directory, **kw)
+    say(f"{catalog.n_passes} passes ({target})")
+    return JobInputs(passes=str(target), **{k: str(v.resolve()) for k, v in paths.items()})
 
 
 def _sha256(path: Path) -> str:
@@ -78,16 +156,25 @@ def _load(inputs: JobInputs) -> dict[str, Any]:
     return _STATE
 
 
-def run_shard(cfg_json: str, inputs: JobInputs, first: int, count: int, path: str,
-              threads: int) -> str:
+def run_shard(
+    cfg_json: str, inputs: JobInputs, first: int, count: int, path: str, threads: int
+) -> str:
     """Simulate one shard and write it atomically to ``path`` (a worker task)."""
     cfg = SimulationConfig.from_json(cfg_json)
     state = _load(inputs)
     if "usable" not in state:
         state["usable"] = usable_passes(state["catalog"], cfg.duration_s)
-    block = simulate_block(first, count, cfg, state["catalog"], state["model"],
-                           state["telescope"], state["site"], threads=threads,
-                           usable=state["usable"])
+    block = simulate_block(
+        first,
+        count,
+        cfg,
+        state["catalog"],
+        state["model"],
+        state["telescope"],
+        state["site"],
+        threads=threads,
+        usable=state["usable"],
+    )
     with atomic_output(path) as tmp:
         _write_arrays(tmp, block, attrs={"first": first, "count": count})
     return path
@@ -157,8 +244,13 @@ def simulate_dataset(
         raise InputError("output directory does not exist", path=out.parent)
     plan = RunPlan(out, out.with_name(out.name + ".parts"), shard_size)
     digest = inputs.digest()
-    job = {"format": FORMAT_VERSION, "config": json.loads(cfg.to_json()), "inputs": digest,
-           "shard_size": shard_size, "rsolc": __version__}
+    job = {
+        "format": FORMAT_VERSION,
+        "config": json.loads(cfg.to_json()),
+        "inputs": digest,
+        "shard_size": shard_size,
+        "rsolc": __version__,
+    }
     plan.parts.mkdir(exist_ok=True)
     job_file = plan.parts / "job.json"
     if job_file.exists():
@@ -180,8 +272,9 @@ def simulate_dataset(
         _run_dask(scheduler, cfg_json, inputs, todo, on_progress)
     elif workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1): c
-                       for f, c, p in todo}
+            futures = {
+                pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1): c for f, c, p in todo
+            }
             from concurrent.futures import as_completed
 
             for fut in as_completed(futures):
@@ -198,28 +291,40 @@ def simulate_dataset(
     return out
 
 
-def _run_dask(address: str, cfg_json: str, inputs: JobInputs,
-              todo: list[tuple[int, int, Path]], on_progress: Callable[[int], None] | None) -> None:
+def _run_dask(
+    address: str,
+    cfg_json: str,
+    inputs: JobInputs,
+    todo: list[tuple[int, int, Path]],
+    on_progress: Callable[[int], None] | None,
+) -> None:
     try:
         from distributed import Client, as_completed
     except ImportError as exc:  # pragma: no cover - a dependency
         raise InputError(f"--scheduler needs dask.distributed: {exc}") from None
     try:
-        client = Client(address, timeout="10s")
+        client = Client(address, timeout="10s")  # type: ignore[no-untyped-call]
     except (OSError, TimeoutError) as exc:
         raise InputError(f"cannot reach the dask scheduler at {address}: {exc}") from None
     with client:
-        futures = [client.submit(run_shard, cfg_json, inputs, f, c, str(p), 1, pure=False)
-                   for f, c, p in todo]
+        futures = [
+            client.submit(run_shard, cfg_json, inputs, f, c, str(p), 1, pure=False)
+            for f, c, p in todo
+        ]
         counts = {fut.key: c for fut, (_, c, _) in zip(futures, todo, strict=True)}
-        for fut in as_completed(futures):
+        for fut in as_completed(futures):  # type: ignore[no-untyped-call]
             fut.result()
             if on_progress:
                 on_progress(counts[fut.key])
 
 
-def _assemble(plan: RunPlan, shards: list[tuple[int, int, Path]], cfg: SimulationConfig,
-              inputs: JobInputs, digest: dict[str, str]) -> None:
+def _assemble(
+    plan: RunPlan,
+    shards: list[tuple[int, int, Path]],
+    cfg: SimulationConfig,
+    inputs: JobInputs,
+    digest: dict[str, str],
+) -> None:
     import h5py
 
     n, n_t = cfg.n_curves, cfg.n_samples
@@ -229,12 +334,17 @@ def _assemble(plan: RunPlan, shards: list[tuple[int, int, Path]], cfg: Simulatio
         for name, (dtype, tail) in layout.items():
             shape = (n, *tail)
             chunks = (min(n, 256), *tail) if name.startswith("series/") else None
-            out.create_dataset(name, shape=shape, dtype=dtype, chunks=chunks,
-                               compression="lzf" if name.startswith("series/") else None)
+            out.create_dataset(
+                name,
+                shape=shape,
+                dtype=dtype,
+                chunks=chunks,
+                compression="lzf" if name.startswith("series/") else None,
+            )
         for f0, count, path in shards:
             with h5py.File(path, "r") as part:
                 for name, ds in _datasets(part):
-                    out[name][f0:f0 + count] = ds[...]
+                    out[name][f0 : f0 + count] = ds[...]
         labels = out["labels"][...]
         out.create_dataset("split", data=stratified_split(labels, cfg.seed, cfg.test_fraction))
         out.create_dataset("time_s", data=np.arange(n_t) / cfg.rate_hz)
@@ -254,15 +364,18 @@ def _datasets(f: Any) -> list[tuple[str, Any]]:
     import h5py
 
     found: list[tuple[str, Any]] = []
-    f.visititems(lambda name, obj: found.append((name, obj)) if isinstance(obj, h5py.Dataset)
-                 else None)
+    f.visititems(
+        lambda name, obj: found.append((name, obj)) if isinstance(obj, h5py.Dataset) else None
+    )
     return sorted(found)
 
 
 def _profiles(inputs: JobInputs) -> dict[str, Any]:
     """The profiles' contents, so that the file explains itself."""
-    return {k: Path(getattr(inputs, k)).read_text(encoding="utf-8")
-            for k in ("materials", "telescope", "site")}
+    return {
+        k: Path(getattr(inputs, k)).read_text(encoding="utf-8")
+        for k in ("materials", "telescope", "site")
+    }
 
 
 def read_dataset(path: str | Path) -> dict[str, Any]:
@@ -287,3 +400,47 @@ def read_dataset(path: str | Path) -> dict[str, Any]:
 
 
 __all__ = ["JobInputs", "read_dataset", "run_shard", "simulate_dataset"]
+
+
+def export_curve(
+    dataset: str | Path, index: int, output: str | Path, *, overwrite: bool = False
+) -> Path:
+    """Write curve ``index`` of a dataset as an ECSV recording (docs/formats.md).
+
+    Besides the per-sample columns, the metadata holds what it takes to
+    simulate the curve again: the maneuver, axis, initial orientation, pass
+    and window, the TLE set the pass was propagated from, and the profiles,
+    mesh and material table by path, SHA-256 and (profiles) content.
+    """
+    from rsolc.passes import PassCatalog
+    from rsolc.recording import load_curve
+    from rsolc.tle import read_tles
+
+    rec = load_curve(dataset, index)
+    inputs = rec.meta.get("inputs") or {}
+    attrs_inputs = _dataset_inputs(Path(dataset))
+    tle_path = attrs_inputs.get("tle")
+    passes_path = attrs_inputs.get("passes")
+    if tle_path and passes_path and Path(passes_path).is_file() and Path(tle_path).is_file():
+        catalog = PassCatalog.load(passes_path)
+        pass_id = int(rec.meta["pass_id"])
+        epoch = float(catalog.tle_epoch_unix[pass_id])
+        match = [t for t in read_tles(tle_path) if abs(t.epoch_unix - epoch) < 1e-3]
+        if match:
+            t = match[0]
+            rec.meta["tle"] = {
+                "name": t.name,
+                "norad_id": t.norad_id,
+                "line1": t.line1,
+                "line2": t.line2,
+            }
+    rec.meta.setdefault("inputs", inputs)
+    return rec.write(output, overwrite=overwrite)
+
+
+def _dataset_inputs(path: Path) -> dict[str, str]:
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        raw = f.attrs.get("inputs", "{}")
+    return dict(json.loads(raw.decode() if isinstance(raw, bytes) else raw))

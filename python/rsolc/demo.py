@@ -1,43 +1,25 @@
-"""The main job until TLE passes exist: a few curves of the shipped CubeSat.
+"""The main job on the shipped defaults: a small labelled dataset and its plots.
 
-One curve per class on synthetic overhead passes, with the shipped
-telescope and site, summarised per curve.
+Simulates curves of the shipped CubeSat on real CryoSat-2 passes over
+Atlanta (one year of the TLE history, so that the first run's pass search
+is short), writes the dataset, its overview figure, one figure per class
+and one ECSV recording, and summarises the curves.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from rsolc.attitude import Maneuver, random_axis, random_rotation, to_mesh_frame
-from rsolc.engine import observe
-from rsolc.materials import load_material_table
-from rsolc.model import load_satellite
-from rsolc.paths import (
-    DEFAULT_MATERIALS,
-    DEFAULT_MESH,
-    DEFAULT_SITE,
-    DEFAULT_TELESCOPE,
-    data_path,
-)
-from rsolc.profiles import load_site, load_telescope
-from rsolc.random import generator
-from rsolc.synthetic import overhead_pass
-
-#: Example maneuvers, one per class, in the paper's parameter ranges.
-_EXAMPLES = (
-    Maneuver("tumbling", omega0_deg_s=12.0),
-    Maneuver("stabilizing_damped", omega0_deg_s=10.0, half_life_s=45.0, period_s=48.0),
-    Maneuver("accelerating_constant", omega0_deg_s=10.0, alpha_deg_s2=0.067),
-    Maneuver("inactive"),
-)
+from rsolc.attitude import CLASS_NAMES
 
 
 @dataclass(frozen=True)
 class CurveSummary:
-    """One row of the demo's table."""
+    """One row of the main job's table."""
 
     index: int
     label: str
@@ -45,65 +27,79 @@ class CurveSummary:
     omega0_deg_s: float
     max_elevation_deg: float
     peak_snr: float
+    magnitude_peaks: int
     median_counts: float
-    brightest_mag: float
-    faintest_mag: float
+    split: str
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         return dict(self.__dict__)
 
 
-def run_demo(n_curves: int = 4, seed: int = 0) -> list[CurveSummary]:
-    """Simulate ``n_curves`` curves cycling through the four classes.
+@dataclass(frozen=True)
+class DemoResult:
+    """What the main job made."""
 
-    Parameters
-    ----------
-    n_curves : int
-        How many curves.
-    seed : int
-        Seed of the run; curve i's draws are keyed by (seed, i).
+    rows: list[CurveSummary]
+    files: dict[str, str]
 
-    Returns
-    -------
-    list of CurveSummary
+
+def run_demo(
+    out_dir: str | Path = "out/demo",
+    *,
+    n_curves: int = 40,
+    seed: int = 0,
+    workers: int = 2,
+    start: str = "2015-01-01T00:00:00Z",
+    end: str = "2016-01-01T00:00:00Z",
+    cache_dir: str | None = None,
+    say: Any = None,
+) -> DemoResult:
+    """Simulate ``n_curves`` curves into ``out_dir`` and draw them.
+
+    Returns the per-curve summary and the paths written.
     """
-    table = load_material_table(data_path(DEFAULT_MATERIALS))
-    model = load_satellite(data_path(DEFAULT_MESH), table)
-    telescope = load_telescope(data_path(DEFAULT_TELESCOPE))
-    site = load_site(data_path(DEFAULT_SITE))
-    rows = []
-    for i in range(n_curves):
-        rng = generator(seed, i, "demo")
-        maneuver = _EXAMPLES[i % len(_EXAMPLES)]
-        geometry = overhead_pass(max_elevation_deg=float(rng.uniform(35.0, 88.0)))
-        axis, initial = random_axis(rng), random_rotation(rng)
-        sun = to_mesh_frame(maneuver, axis, initial, geometry.t_s, geometry.sun)
-        obs = to_mesh_frame(maneuver, axis, initial, geometry.t_s, geometry.observer)
-        result = observe(
-            model,
-            telescope,
-            site,
-            sun,
-            obs,
-            geometry.range_km,
-            90.0 - geometry.elevation_deg,
-            angular_rate_deg_s=geometry.angular_rate_deg_s,
-            seed=seed,
-            curve_index=i,
-        )
-        finite = result.magnitude[np.isfinite(result.magnitude)]
-        rows.append(
-            CurveSummary(
-                index=i,
-                label=maneuver.label,
-                kind=maneuver.kind,
-                omega0_deg_s=maneuver.omega0_deg_s,
-                max_elevation_deg=float(geometry.elevation_deg.max()),
-                peak_snr=float(result.snr.max()),
-                median_counts=float(np.median(result.counts)),
-                brightest_mag=float(finite.min()) if finite.size else float("inf"),
-                faintest_mag=float(finite.max()) if finite.size else float("inf"),
+    from rsolc.dataset import export_curve, prepare_job, read_dataset, simulate_dataset
+    from rsolc.plots import plot_curve, plot_dataset
+    from rsolc.recording import load_curve
+    from rsolc.simulate import SimulationConfig
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    inputs = prepare_job(start=start, end=end, cache_dir=cache_dir, say=say or (lambda _: None))
+    cfg = SimulationConfig(n_curves=n_curves, seed=seed)
+    data_file = out / "demo.h5"
+    simulate_dataset(
+        cfg,
+        inputs,
+        data_file,
+        workers=workers,
+        overwrite=True,
+        shard_size=max(4, n_curves // max(1, 2 * workers)),
+    )
+    data = read_dataset(data_file)
+    files = {"dataset": str(data_file)}
+    files["dataset_plot"] = str(plot_dataset(data, out / "dataset.png"))
+    labels = data["labels"]
+    for c, name in enumerate(data["class_names"]):
+        idx = np.flatnonzero(labels == c)
+        if idx.size:
+            files[f"curve_{name}"] = str(
+                plot_curve(load_curve(data_file, int(idx[0])), out / f"curve_{name}.png")
             )
+    files["recording"] = str(export_curve(data_file, 0, out / "curve_0.ecsv", overwrite=True))
+    rows = [
+        CurveSummary(
+            index=i,
+            label=CLASS_NAMES[int(labels[i])],
+            kind=data["meta/kind"][i].decode(),
+            omega0_deg_s=float(data["meta/omega0_deg_s"][i]),
+            max_elevation_deg=float(data["meta/max_elevation_deg"][i]),
+            peak_snr=float(data["meta/peak_snr"][i]),
+            magnitude_peaks=int(data["meta/n_magnitude_peaks"][i]),
+            median_counts=float(np.median(data["counts"][i])),
+            split="test" if data["split"][i] else "train",
         )
-    return rows
+        for i in range(n_curves)
+    ]
+    return DemoResult(rows, files)

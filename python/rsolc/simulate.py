@@ -85,8 +85,10 @@ class SimulationConfig:
     def __post_init__(self) -> None:
         unknown = [c for c in self.classes if c not in CLASS_NAMES]
         if unknown or not self.classes:
-            raise InputError(f"unknown class {', '.join(map(repr, unknown)) or '(none given)'}; "
-                             f"expected some of {', '.join(CLASS_NAMES)}")
+            raise InputError(
+                f"unknown class {', '.join(map(repr, unknown)) or '(none given)'}; "
+                f"expected some of {', '.join(CLASS_NAMES)}"
+            )
         if self.n_curves < 1:
             raise InputError(f"need at least 1 curve, got {self.n_curves}")
         if not (self.duration_s > 0 and self.rate_hz > 0):
@@ -108,7 +110,7 @@ class SimulationConfig:
         """Inverse of :meth:`to_json`."""
         d = json.loads(text)
         d["ranges"] = ManeuverRanges(**d["ranges"])
-        d["classes"] = tuple(d["classes"])
+        d["classes"] = tuple(d.get("classes", CLASS_NAMES))
         return cls(**d)
 
 
@@ -138,42 +140,83 @@ def draw_maneuver(label: str, rng: np.random.Generator, cfg: SimulationConfig) -
         # (0, max]: 1 - U[0, 1) never gives 0.
         half_life = r.half_life_max_s * (1.0 - float(rng.uniform()))
         period = r.period_max_s * (1.0 - float(rng.uniform()))
-        return Maneuver(f"{prefix}_damped", omega0_deg_s=omega0, half_life_s=half_life,
-                        period_s=period, duration_s=cfg.duration_s)
+        return Maneuver(
+            f"{prefix}_damped",
+            omega0_deg_s=omega0,
+            half_life_s=half_life,
+            period_s=period,
+            duration_s=cfg.duration_s,
+        )
     t_stop = float(rng.uniform(r.t_stop_min_s, r.t_stop_max_s))
-    return Maneuver(f"{prefix}_constant", omega0_deg_s=omega0, alpha_deg_s2=omega0 / t_stop,
-                    duration_s=cfg.duration_s)
+    return Maneuver(
+        f"{prefix}_constant",
+        omega0_deg_s=omega0,
+        alpha_deg_s2=omega0 / t_stop,
+        duration_s=cfg.duration_s,
+    )
 
 
-def draw_curve(index: int, cfg: SimulationConfig, usable: NDArray[np.int64],
-               durations_s: F64) -> CurveDraw:
+#: A window must be sunlit (solar-disc fraction >= 0.5) for this share of it:
+#: a curve spent in the Earth's shadow carries no signal, but entering or
+#: leaving the shadow within a window is kept, as real tracks show it.
+MIN_SUNLIT_FRACTION = 0.8
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Where curve windows may start: for each usable pass, the admissible
+    start offsets (seconds after the pass starts, on the catalogue's grid)."""
+
+    pass_ids: NDArray[np.int64]
+    starts: tuple[F64, ...]
+    step_s: tuple[float, ...]
+
+
+def draw_curve(index: int, cfg: SimulationConfig, windows: Windows) -> CurveDraw:
     """The draws of curve ``index`` (keyed by (cfg.seed, index) only)."""
     rng = generator(cfg.seed, index, "curve")
     label = CLASS_NAMES.index(cfg.classes[index % len(cfg.classes)])
-    pass_id = int(usable[rng.integers(usable.size)])
-    slack = float(durations_s[pass_id]) - cfg.duration_s
-    offset = float(rng.uniform(0.0, slack)) if slack > 0 else 0.0
+    k = int(rng.integers(windows.pass_ids.size))
+    starts = windows.starts[k]
+    # A grid start plus a jitter within one step, so starts are continuous.
+    offset = float(starts[rng.integers(starts.size)] + rng.uniform(0.0, windows.step_s[k]))
+    offset = min(offset, float(starts.max()))
     axis = random_axis(rng)
     initial = random_rotation(rng)
     maneuver = draw_maneuver(CLASS_NAMES[label], rng, cfg)
-    return CurveDraw(index, label, maneuver, axis, initial, pass_id, offset)
+    return CurveDraw(index, label, maneuver, axis, initial, int(windows.pass_ids[k]), offset)
 
 
-def usable_passes(catalog: PassSource, duration_s: float) -> tuple[NDArray[np.int64], F64]:
-    """Indices of passes long enough for a curve, and every pass's duration."""
-    durations = np.array(
-        [_duration(catalog.pass_arrays(i)["t_unix"]) for i in range(catalog.n_passes)]
-    )
-    usable = np.flatnonzero(durations >= duration_s - 1e-9).astype(np.int64)
-    if usable.size == 0:
-        longest = float(durations.max()) if durations.size else 0.0
-        raise InputError(f"no pass lasts {duration_s:g} s (longest: {longest:.0f} s); "
-                         "shorten --duration or lower --min-elevation")
-    return usable, durations
-
-
-def _duration(t: F64) -> float:
-    return float(t[-1] - t[0]) if t.size > 1 else 0.0
+def usable_passes(catalog: PassSource, duration_s: float) -> Windows:
+    """The passes that hold a window of ``duration_s`` sunlit enough, and
+    where in them windows may start."""
+    ids, starts, steps = [], [], []
+    longest = 0.0
+    for i in range(catalog.n_passes):
+        arrays = catalog.pass_arrays(i)
+        t = np.asarray(arrays["t_unix"], dtype=np.float64)
+        if t.size < 2:
+            continue
+        longest = max(longest, float(t[-1] - t[0]))
+        step = float(np.median(np.diff(t)))
+        n_win = round(duration_s / step) + 1
+        if n_win > t.size:
+            continue
+        lit = (np.asarray(arrays["illumination"], dtype=np.float64) >= 0.5).astype(np.int64)
+        sums = np.concatenate([[0], np.cumsum(lit)])
+        share = (sums[n_win:] - sums[: t.size - n_win + 1]) / n_win
+        ok = np.flatnonzero(share >= MIN_SUNLIT_FRACTION)
+        if ok.size:
+            ids.append(i)
+            starts.append(t[ok] - t[0])
+            steps.append(step)
+    if not ids:
+        raise InputError(
+            f"no pass holds a {duration_s:g} s window sunlit for "
+            f"{MIN_SUNLIT_FRACTION:.0%} of it (longest pass: {longest:.0f} s); "
+            "shorten --duration, lower --min-elevation or widen --start/--end"
+        )
+    return Windows(np.array(ids, dtype=np.int64), tuple(starts), tuple(steps))
 
 
 def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
@@ -185,8 +228,14 @@ def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
         v = np.asarray(arrays[key], dtype=np.float64)
         w = np.column_stack([np.interp(at, t, v[:, c]) for c in range(3)])
         out[key] = np.ascontiguousarray(w / np.linalg.norm(w, axis=1)[:, None])
-    for key in ("range_km", "elevation_deg", "sun_altitude_deg", "illumination",
-                "phase_angle_deg", "angular_rate_deg_s"):
+    for key in (
+        "range_km",
+        "elevation_deg",
+        "sun_altitude_deg",
+        "illumination",
+        "phase_angle_deg",
+        "angular_rate_deg_s",
+    ):
         out[key] = np.interp(at, t, np.asarray(arrays[key], dtype=np.float64))
     out["t_unix"] = at
     return out
@@ -216,7 +265,7 @@ def simulate_block(
     site: Site,
     *,
     threads: int = 0,
-    usable: tuple[NDArray[np.int64], F64] | None = None,
+    usable: Windows | None = None,
 ) -> dict[str, Any]:
     """Curves ``first .. first + count - 1``: counts, labels, metadata, series.
 
@@ -224,16 +273,24 @@ def simulate_block(
     int32, ``labels`` (C,), ``meta/*`` (C,) or (C, 3) / (C, 3, 3), and
     ``series/*`` (C, T) float32 (plus ``series/area_<material>``).
     """
-    usable_ids, durations = usable if usable is not None else usable_passes(
-        catalog, cfg.duration_s)
+    windows = usable if usable is not None else usable_passes(catalog, cfg.duration_s)
     n_t = cfg.n_samples
     times = np.arange(n_t, dtype=np.float64) / cfg.rate_hz
-    draws = [draw_curve(first + c, cfg, usable_ids, durations) for c in range(count)]
+    draws = [draw_curve(first + c, cfg, windows) for c in range(count)]
     sun = np.empty((count, n_t, 3))
     obs = np.empty((count, n_t, 3))
-    geo: dict[str, F64] = {k: np.empty((count, n_t)) for k in (
-        "range_km", "elevation_deg", "sun_altitude_deg", "illumination", "phase_angle_deg",
-        "angular_rate_deg_s", "t_unix")}
+    geo: dict[str, F64] = {
+        k: np.empty((count, n_t))
+        for k in (
+            "range_km",
+            "elevation_deg",
+            "sun_altitude_deg",
+            "illumination",
+            "phase_angle_deg",
+            "angular_rate_deg_s",
+            "t_unix",
+        )
+    }
     for c, d in enumerate(draws):
         arrays = catalog.pass_arrays(d.pass_id)
         w = _window(arrays, float(arrays["t_unix"][0]) + d.offset_s, times)
@@ -243,18 +300,31 @@ def simulate_block(
         for k in geo:
             geo[k][c] = w[k]
     intensity, material_area, projected = _core.reflected_intensity(
-        model.normals, model.areas, model.material_index, model.materials.parameters(),
-        sun, obs, threads)
+        model.normals,
+        model.areas,
+        model.material_index,
+        model.materials.parameters(),
+        sun,
+        obs,
+        threads,
+    )
     range_m = (geo["range_km"] * 1e3).ravel()
     chain = _core.expected_signal(
-        intensity.ravel(), range_m, np.radians(90.0 - geo["elevation_deg"]).ravel(),
-        np.radians(geo["angular_rate_deg_s"]).ravel(), projected.ravel(),
-        np.clip(geo["illumination"], 0.0, 1.0).ravel(), telescope.to_core(), site.atmosphere(),
-        threads)
+        intensity.ravel(),
+        range_m,
+        np.radians(90.0 - geo["elevation_deg"]).ravel(),
+        np.radians(geo["angular_rate_deg_s"]).ravel(),
+        projected.ravel(),
+        np.clip(geo["illumination"], 0.0, 1.0).ravel(),
+        telescope.to_core(),
+        site.atmosphere(),
+        threads,
+    )
     mean = chain["mean"].reshape(count, n_t)
     variance = chain["variance"].reshape(count, n_t)
-    _, counts = _core.digital_counts(mean, variance, cfg.seed, first, telescope.full_well_e,
-                                     telescope.adc_bits, threads)
+    _, counts = _core.digital_counts(
+        mean, variance, cfg.seed, first, telescope.full_well_e, telescope.adc_bits, threads
+    )
     magnitude = _core.apparent_magnitude(intensity.ravel(), range_m).reshape(count, n_t)
     snr = chain["snr"].reshape(count, n_t)
     out: dict[str, Any] = {
@@ -265,8 +335,14 @@ def simulate_block(
         "series/snr": snr,
         "series/magnitude": magnitude,
     }
-    for k in ("elevation_deg", "range_km", "phase_angle_deg", "sun_altitude_deg",
-              "illumination", "angular_rate_deg_s"):
+    for k in (
+        "elevation_deg",
+        "range_km",
+        "phase_angle_deg",
+        "sun_altitude_deg",
+        "illumination",
+        "angular_rate_deg_s",
+    ):
         out[f"series/{k}"] = geo[k]
     for m_i, name in enumerate(model.materials.names):
         out[f"series/area_{name}"] = material_area[:, :, m_i]
@@ -277,8 +353,9 @@ def simulate_block(
     return out
 
 
-def _metadata(draws: Sequence[CurveDraw], geo: dict[str, F64], snr: F64,
-              magnitude: F64) -> dict[str, Any]:
+def _metadata(
+    draws: Sequence[CurveDraw], geo: dict[str, F64], snr: F64, magnitude: F64
+) -> dict[str, Any]:
     m = [d.maneuver for d in draws]
     return {
         "meta/curve_index": np.array([d.index for d in draws], dtype=np.int64),
@@ -293,20 +370,23 @@ def _metadata(draws: Sequence[CurveDraw], geo: dict[str, F64], snr: F64,
         "meta/window_offset_s": np.array([d.offset_s for d in draws]),
         "meta/t0_unix": geo["t_unix"][:, 0].copy(),
         "meta/peak_snr": snr.max(axis=1),
-        "meta/n_magnitude_peaks": np.array([count_magnitude_peaks(row) for row in magnitude],
-                                           dtype=np.int32),
+        "meta/n_magnitude_peaks": np.array(
+            [count_magnitude_peaks(row) for row in magnitude], dtype=np.int32
+        ),
         "meta/min_elevation_deg": geo["elevation_deg"].min(axis=1),
         "meta/max_elevation_deg": geo["elevation_deg"].max(axis=1),
     }
 
 
-def stratified_split(labels: NDArray[np.int8], seed: int, test_fraction: float) -> NDArray[np.uint8]:
+def stratified_split(
+    labels: NDArray[np.int8], seed: int, test_fraction: float
+) -> NDArray[np.uint8]:
     """1 for the test split, 0 for training: ``test_fraction`` of each class,
     chosen by the seed's "split" stream."""
     rng = generator(seed, 0, "split")
     split = np.zeros(labels.size, dtype=np.uint8)
     for c in np.unique(labels):
         idx = np.flatnonzero(labels == c)
-        n_test = int(math.floor(test_fraction * idx.size + 0.5))
+        n_test = math.floor(test_fraction * idx.size + 0.5)
         split[rng.permutation(idx)[:n_test]] = 1
     return split

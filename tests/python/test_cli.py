@@ -28,12 +28,19 @@ def test_every_command_has_help_with_an_example(cmd: list[str]) -> None:
     assert "Example" in out.stdout
 
 
-def test_demo_json() -> None:
-    out = run("demo", "--curves", "4", "--json")
+def test_demo_json(tmp_path: Path) -> None:
+    # The main job end to end on a small set (the pass search is cached in tmp_path).
+    out = run("demo", "--curves", "8", "--json", "--out", str(tmp_path / "demo"),
+              "--cache-dir", str(tmp_path / "cache"), "--workers", "1")
     assert out.returncode == 0, out.stderr
-    rows = json.loads(out.stdout)
-    assert len(rows) == 4
-    assert {"label", "peak_snr", "median_counts"} <= set(rows[0])
+    doc = json.loads(out.stdout)
+    rows = doc["curves"]
+    assert len(rows) == 8
+    assert {r["label"] for r in rows} == {"accelerating", "inactive", "stabilizing", "tumbling"}
+    assert {"label", "peak_snr", "median_counts", "kind"} <= set(rows[0])
+    for path in doc["files"].values():
+        assert Path(path).is_file()
+    assert Path(doc["files"]["dataset_plot"]).suffix == ".png"
 
 
 def test_unknown_material_is_one_line_exit_2() -> None:

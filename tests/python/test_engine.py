@@ -20,7 +20,6 @@ from rsolc import (
     reference,
 )
 from rsolc.attitude import Maneuver, to_mesh_frame
-from rsolc.demo import run_demo
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, DEFAULT_SITE, DEFAULT_TELESCOPE, data_path
 from rsolc.synthetic import overhead_pass
 
@@ -228,10 +227,3 @@ def test_observe_rejects_bad_geometry(table) -> None:  # type: ignore[no-untyped
         observe(model, tel, site, s, s, 800.0, 95.0)
     with pytest.raises(InputError, match="non-zero"):
         observe(model, tel, site, np.zeros((5, 3)), s, 800.0, 30.0)
-
-
-def test_demo_covers_every_class() -> None:
-    rows = run_demo(4, seed=0)
-    assert {r.label for r in rows} == {"accelerating", "inactive", "stabilizing", "tumbling"}
-    assert all(r.peak_snr > 0 for r in rows)
-    assert [r.as_dict() for r in rows] == [r.as_dict() for r in run_demo(4, seed=0)]
