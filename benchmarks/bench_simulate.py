@@ -100,6 +100,18 @@ def main() -> None:
     state = _load(inputs)
     usable = usable_passes(state["catalog"], cfg.duration_s)
     k = args.reference_curves
+    simulate_block(
+        0,
+        4,
+        cfg,
+        state["catalog"],
+        state["model"],
+        state["telescope"],
+        state["site"],
+        usable=usable,
+        threads=1,
+    )  # warm-up (imports)
+    t0 = time.perf_counter()
     engine_block = simulate_block(
         0,
         k,
@@ -111,6 +123,7 @@ def main() -> None:
         usable=usable,
         threads=1,
     )
+    t_engine_block = time.perf_counter() - t0
     saved = simulate._core
     simulate._core = reference_core()  # type: ignore[assignment]
     try:
@@ -134,6 +147,8 @@ def main() -> None:
     out["engine_curves_per_s"] = args.n / out["engine_s"]
     out["reference_curves_per_s"] = k / t_ref
     out["ratio"] = out["engine_curves_per_s"] / out["reference_curves_per_s"]
+    out["engine_block_s"] = t_engine_block
+    out["block_ratio"] = t_ref / t_engine_block
     out["max_relative_difference_electrons"] = float(np.max(np.abs(e - r) / np.maximum(r, 1e-30)))
     out["counts_equal_fraction"] = float(np.mean(engine_block["counts"] == ref_block["counts"]))
     if args.json:
@@ -147,7 +162,11 @@ def main() -> None:
     )
     print(f"reference: {k} curves in {t_ref:.1f} s")
     print(
-        f"ratio {out['ratio']:.1f}x in curves/s; electrons agree to "
+        f"same {k} curves in one process on one thread: engine {t_engine_block:.2f} s, "
+        f"reference {t_ref:.2f} s: {out['block_ratio']:.1f}x"
+    )
+    print(
+        f"whole job against the reference: {out['ratio']:.1f}x in curves/s; electrons agree to "
         f"{out['max_relative_difference_electrons']:.1e}, counts equal for "
         f"{100 * out['counts_equal_fraction']:.2f} % of samples   ({out['machine']})"
     )

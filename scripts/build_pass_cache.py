@@ -26,9 +26,8 @@ from datetime import datetime, timezone
 
 from rsolc.errors import InputError
 from rsolc.passes import cache_key, cached_passes, default_cache_dir
-from rsolc.paths import DEFAULT_SITE, data_path
+from rsolc.paths import DEFAULT_SITE, DEFAULT_TLE, data_path
 from rsolc.profiles import load_site
-from rsolc.tle import SHIPPED_TLE
 
 
 def _iso(t: float) -> str:
@@ -37,7 +36,7 @@ def _iso(t: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--tle", default=str(data_path(SHIPPED_TLE)), help="TLE history")
+    parser.add_argument("--tle", default=str(data_path(DEFAULT_TLE)), help="TLE history")
     parser.add_argument("--site", default=str(data_path(DEFAULT_SITE)), help="site profile")
     parser.add_argument("--cache-dir", default=None, help="cache directory")
     parser.add_argument("--min-elevation", type=float, default=30.0, help="degrees")

@@ -615,7 +615,9 @@ def _coarse_windows(
     progress: Progress | None,
     weight: float,
 ) -> _Windows:
-    n = math.floor((end - start) / coarse_step) + 1
+    # The grid runs to the first sample at or after ``end``, so that every
+    # time in [start, end] is within half a step of a sample.
+    n = math.ceil((end - start) / coarse_step - 1e-9) + 1
     flagged: list[I64] = []
     antipode = -site_xyz / np.linalg.norm(site_xyz) * 7000.0
     for a in range(0, n, _COARSE_CHUNK):
@@ -955,7 +957,12 @@ def find_passes(
         Bad settings, an empty interval, a requested time more than
         ``max_gap_days`` from every epoch, or times astropy cannot handle.
     """
-    from rsolc.astro import astropy_errors, configure_offline, iers_data_version
+    from rsolc.astro import (
+        astropy_errors,
+        check_iers_coverage,
+        configure_offline,
+        iers_data_version,
+    )
 
     configure_offline()
     chosen = sorted(select_object(tles, norad_id), key=lambda t: t.epoch_unix)
@@ -976,6 +983,7 @@ def find_passes(
             path=source,
         )
     check_coverage(chosen, start, end, max_gap_days=max_gap)
+    check_iers_coverage(start, end, source)
 
     prop = _Propagator(chosen)
     counts = _Counts()

@@ -31,7 +31,6 @@ from rsolc.errors import InputError
 
 __all__ = [
     "DEFAULT_MAX_GAP_DAYS",
-    "SHIPPED_TLE",
     "Tle",
     "check_coverage",
     "coverage_gap",
@@ -44,9 +43,6 @@ __all__ = [
 #: Default largest distance, in days, between a requested time and the nearest
 #: TLE epoch. SGP4 errors of LEO objects grow to kilometres within days.
 DEFAULT_MAX_GAP_DAYS = 3.0
-
-#: The shipped TLE history (CryoSat-2, 2010-2022), for :func:`rsolc.paths.data_path`.
-SHIPPED_TLE = "tle/cryosat2_2010_2022.tle"
 
 _DAY_S = 86400.0
 _MIN_LENGTH = 69

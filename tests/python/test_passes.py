@@ -30,6 +30,11 @@ AU_KM = 1.495978707e8
 # running out of the Earth's shadow into sunlight.
 START = 1655596800.0
 END = START + 2.5 * 86400.0
+# A CryoSat-2 set moved to 2056, past any bundled IERS table (checksum redone).
+SETS_2056 = (
+    "1 36508U 10013A   56113.09757437  .00000003  00000-0  00000+0 0  999x",
+    "2 36508 092.0235 290.3298 0011640 225.8394 134.1864 14.52134196  2109",
+)
 # One of them, for the cache tests: 2022-06-19 05:50 to 06:30 UTC.
 ONE_START = START + 5 * 3600.0 + 50 * 60.0
 ONE_END = ONE_START + 40 * 60.0
@@ -323,6 +328,31 @@ def test_far_from_every_epoch_is_an_input_error(tles: list[Tle], site: Site) -> 
         find_passes(tles, site, start_unix=far, end_unix=far + 3600.0)
     assert str(err.value).startswith(str(SHIPPED))
     assert "\n" not in str(err.value)
+
+
+def test_times_beyond_the_bundled_iers_table_are_an_input_error(site: Site, tmp_path: Path) -> None:
+    from rsolc.tle import tle_checksum
+
+    line1 = SETS_2056[0][:68]
+    path = tmp_path / "future.tle"
+    path.write_text(f"{line1}{tle_checksum(line1)}\n{SETS_2056[1]}\n", encoding="ascii")
+    future = read_tles(path)
+    assert future[0].epoch.year == 2056
+    with pytest.raises(InputError, match="after the bundled Earth-orientation table ends") as err:
+        find_passes(
+            future, site, start_unix=future[0].epoch_unix, end_unix=future[0].epoch_unix + 3600.0
+        )
+    assert str(err.value).startswith(str(path))
+
+
+def test_configure_offline_is_idempotent() -> None:
+    astro.configure_offline()
+    astro.configure_offline()
+    from astropy.utils import data, iers
+
+    assert iers.conf.auto_download is False
+    assert iers.conf.auto_max_age is None
+    assert data.conf.allow_internet is False
 
 
 @pytest.mark.parametrize(
