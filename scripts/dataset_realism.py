@@ -54,9 +54,8 @@ def main(path: str) -> None:
     print("|---|---|---|")
     for c, name in enumerate(names):
         m = labels == c
-        print(
-            f"| {name} | {100 * np.mean(peaks[m] <= 1):.0f} % | {100 * np.mean(peaks[m] >= 2):.0f} % |"
-        )
+        few, many = 100 * np.mean(peaks[m] <= 1), 100 * np.mean(peaks[m] >= 2)
+        print(f"| {name} | {few:.0f} % | {many:.0f} % |")
     tumbling = np.flatnonzero((labels == names.index("tumbling")) & (d["meta/omega0_deg_s"] > 6))
     ok = 0
     for i in tumbling:

@@ -657,8 +657,13 @@ def main(argv: list[str] | None = None) -> None:
     except click.exceptions.Abort:
         click.echo("rsolc: aborted", err=True)
         sys.exit(130)
+    except click.UsageError as exc:
+        # One line, like every other error; the hint names the command's help.
+        cmd = exc.ctx.command_path if exc.ctx is not None else "rsolc"
+        click.echo(f"rsolc: error: {exc.format_message()} (see '{cmd} --help')", err=True)
+        sys.exit(2)
     except click.ClickException as exc:
-        exc.show()
+        click.echo(f"rsolc: error: {exc.format_message()}", err=True)
         sys.exit(exc.exit_code)
     except InputError as exc:
         click.echo(f"rsolc: error: {exc}", err=True)

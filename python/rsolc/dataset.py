@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import shutil
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -291,6 +292,30 @@ def simulate_dataset(
     return out
 
 
+def _run_pool(
+    workers: int,
+    cfg_json: str,
+    inputs: JobInputs,
+    todo: list[tuple[int, int, Path]],
+    on_progress: Callable[[int], None] | None,
+) -> None:
+    from concurrent.futures import as_completed
+
+    pool = ProcessPoolExecutor(max_workers=workers)
+    try:
+        futures = {pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1): c for f, c, p in todo}
+        for fut in as_completed(futures):
+            fut.result()
+            if on_progress:
+                on_progress(futures[fut])
+    except BaseException:
+        # Stop promptly (Ctrl-C, an error): queued shards are dropped; the
+        # finished ones stay on disk for the rerun.
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
 def _run_dask(
     address: str,
     cfg_json: str,
@@ -412,19 +437,13 @@ def export_curve(
     and window, the TLE set the pass was propagated from, and the profiles,
     mesh and material table by path, SHA-256 and (profiles) content.
     """
-    from rsolc.passes import PassCatalog
     from rsolc.recording import load_curve
     from rsolc.tle import read_tles
 
     rec = load_curve(dataset, index)
-    inputs = rec.meta.get("inputs") or {}
-    attrs_inputs = _dataset_inputs(Path(dataset))
-    tle_path = attrs_inputs.get("tle")
-    passes_path = attrs_inputs.get("passes")
-    if tle_path and passes_path and Path(passes_path).is_file() and Path(tle_path).is_file():
-        catalog = PassCatalog.load(passes_path)
-        pass_id = int(rec.meta["pass_id"])
-        epoch = float(catalog.tle_epoch_unix[pass_id])
+    tle_path = _dataset_inputs(Path(dataset)).get("tle")
+    epoch = float(rec.meta.get("tle_epoch_unix", float("nan")))
+    if tle_path and Path(tle_path).is_file() and math.isfinite(epoch):
         match = [t for t in read_tles(tle_path) if abs(t.epoch_unix - epoch) < 1e-3]
         if match:
             t = match[0]
@@ -433,8 +452,14 @@ def export_curve(
                 "norad_id": t.norad_id,
                 "line1": t.line1,
                 "line2": t.line2,
+                "epoch_unix": t.epoch_unix,
             }
-    rec.meta.setdefault("inputs", inputs)
+    if "tle" not in rec.meta:
+        raise InputError(
+            "cannot find the TLE set of this curve's pass (the TLE file "
+            f"{tle_path!r} is missing or changed)",
+            path=dataset,
+        )
     return rec.write(output, overwrite=overwrite)
 
 

@@ -734,6 +734,7 @@ def dataset_curve(data: Mapping[str, Any], index: int) -> Recording:
         "pass_id",
         "window_offset_s",
         "t0_unix",
+        "tle_epoch_unix",
         "curve_index",
         "peak_snr",
         "n_magnitude_peaks",
@@ -777,7 +778,8 @@ def _input_meta(attrs: Mapping[str, Any]) -> dict[str, Any]:
             entry["sha256"] = str(digests[key])
         if isinstance(texts, dict) and key in texts:
             entry["toml"] = str(texts[key]).splitlines()
-        out[key] = entry
+        # The TLE file goes under "tle_file": "tle" holds the element set used.
+        out["tle_file" if key == "tle" else key] = entry
     return out
 
 

@@ -10,6 +10,7 @@ how the curves are split between workers.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Sequence
@@ -125,6 +126,7 @@ class CurveDraw:
     initial: F64
     pass_id: int
     offset_s: float
+    tle_epoch_unix: float = float("nan")  # epoch of the TLE set the pass came from
 
 
 def draw_maneuver(label: str, rng: np.random.Generator, cfg: SimulationConfig) -> Maneuver:
@@ -291,6 +293,9 @@ def simulate_block(
             "t_unix",
         )
     }
+    epochs = getattr(catalog, "tle_epoch_unix", None)
+    if epochs is not None:
+        draws = [dataclasses.replace(d, tle_epoch_unix=float(epochs[d.pass_id])) for d in draws]
     for c, d in enumerate(draws):
         arrays = catalog.pass_arrays(d.pass_id)
         w = _window(arrays, float(arrays["t_unix"][0]) + d.offset_s, times)
@@ -369,6 +374,7 @@ def _metadata(
         "meta/pass_id": np.array([d.pass_id for d in draws], dtype=np.int64),
         "meta/window_offset_s": np.array([d.offset_s for d in draws]),
         "meta/t0_unix": geo["t_unix"][:, 0].copy(),
+        "meta/tle_epoch_unix": np.array([d.tle_epoch_unix for d in draws]),
         "meta/peak_snr": snr.max(axis=1),
         "meta/n_magnitude_peaks": np.array(
             [count_magnitude_peaks(row) for row in magnitude], dtype=np.int32

@@ -30,8 +30,18 @@ def test_every_command_has_help_with_an_example(cmd: list[str]) -> None:
 
 def test_demo_json(tmp_path: Path) -> None:
     # The main job end to end on a small set (the pass search is cached in tmp_path).
-    out = run("demo", "--curves", "8", "--json", "--out", str(tmp_path / "demo"),
-              "--cache-dir", str(tmp_path / "cache"), "--workers", "1")
+    out = run(
+        "demo",
+        "--curves",
+        "8",
+        "--json",
+        "--out",
+        str(tmp_path / "demo"),
+        "--cache-dir",
+        str(tmp_path / "cache"),
+        "--workers",
+        "1",
+    )
     assert out.returncode == 0, out.stderr
     doc = json.loads(out.stdout)
     rows = doc["curves"]

@@ -77,7 +77,7 @@ def assert_same(a: dict, b: dict) -> None:
     keys = sorted(k for k, v in a.items() if isinstance(v, np.ndarray))
     assert keys == sorted(k for k, v in b.items() if isinstance(v, np.ndarray))
     for k in keys:
-        assert np.array_equal(a[k], b[k]), k
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
 
 
 def test_simulate_help_has_an_example() -> None:

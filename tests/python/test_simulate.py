@@ -113,7 +113,7 @@ def assert_same_curves(a: dict[str, Any], b: dict[str, Any]) -> None:
     assert array_keys(a) == array_keys(b)
     for k in array_keys(a):
         assert a[k].dtype == b[k].dtype, k
-        assert np.array_equal(a[k], b[k]), k
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k
 
 
 # --------------------------------------------------------------------------- configuration
