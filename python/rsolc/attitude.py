@@ -10,9 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rsolc import _core
 from rsolc.errors import InputError
-
-#: The four classes, in the paper's Fig. 12 order.
-CLASS_NAMES: tuple[str, ...] = ("accelerating", "inactive", "stabilizing", "tumbling")
+from rsolc.vocabulary import CLASS_NAMES as CLASS_NAMES  # re-exported
 
 #: Engine maneuver kinds and the class each belongs to.
 KIND_CLASS: dict[str, str] = {

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from rsolc._version import __version__
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output
+from rsolc.vocabulary import CLASS_NAMES, SERIES
 
 F64 = NDArray[np.float64]
 
@@ -51,23 +52,8 @@ UNITS: dict[str, str] = {
 #: Columns that are not series: the time axis, its UTC labels, the counts.
 _AXIS_COLUMNS = ("time_s", "t_utc", "counts")
 
-#: Order of the simulator's per-sample series (rsolc.simulate.SERIES), for
-#: :func:`dataset_curve`; kept here so that this module does not import the engine.
-_SERIES_ORDER = (
-    "electrons",
-    "variance",
-    "snr",
-    "magnitude",
-    "elevation_deg",
-    "range_km",
-    "phase_angle_deg",
-    "sun_altitude_deg",
-    "illumination",
-    "angular_rate_deg_s",
-)
-
-#: The four classes, in the paper's Fig. 12 order (rsolc.attitude.CLASS_NAMES).
-_CLASS_NAMES = ("accelerating", "inactive", "stabilizing", "tumbling")
+_SERIES_ORDER = SERIES
+_CLASS_NAMES = CLASS_NAMES
 
 
 def column_unit(name: str) -> str | None:

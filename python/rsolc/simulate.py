@@ -26,22 +26,10 @@ from rsolc.errors import InputError
 from rsolc.model import SatelliteModel
 from rsolc.profiles import Site, Telescope
 from rsolc.random import generator
+from rsolc.vocabulary import GEOMETRY_SERIES
+from rsolc.vocabulary import SERIES as SERIES  # re-exported
 
 F64 = NDArray[np.float64]
-
-#: Per-sample series stored for every curve (besides the counts), in order.
-SERIES = (
-    "electrons",
-    "variance",
-    "snr",
-    "magnitude",
-    "elevation_deg",
-    "range_km",
-    "phase_angle_deg",
-    "sun_altitude_deg",
-    "illumination",
-    "angular_rate_deg_s",
-)
 
 
 class PassSource(Protocol):
@@ -230,14 +218,7 @@ def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
         v = np.asarray(arrays[key], dtype=np.float64)
         w = np.column_stack([np.interp(at, t, v[:, c]) for c in range(3)])
         out[key] = np.ascontiguousarray(w / np.linalg.norm(w, axis=1)[:, None])
-    for key in (
-        "range_km",
-        "elevation_deg",
-        "sun_altitude_deg",
-        "illumination",
-        "phase_angle_deg",
-        "angular_rate_deg_s",
-    ):
+    for key in GEOMETRY_SERIES:
         out[key] = np.interp(at, t, np.asarray(arrays[key], dtype=np.float64))
     out["t_unix"] = at
     return out
@@ -281,18 +262,7 @@ def simulate_block(
     draws = [draw_curve(first + c, cfg, windows) for c in range(count)]
     sun = np.empty((count, n_t, 3))
     obs = np.empty((count, n_t, 3))
-    geo: dict[str, F64] = {
-        k: np.empty((count, n_t))
-        for k in (
-            "range_km",
-            "elevation_deg",
-            "sun_altitude_deg",
-            "illumination",
-            "phase_angle_deg",
-            "angular_rate_deg_s",
-            "t_unix",
-        )
-    }
+    geo: dict[str, F64] = {k: np.empty((count, n_t)) for k in (*GEOMETRY_SERIES, "t_unix")}
     epochs = getattr(catalog, "tle_epoch_unix", None)
     if epochs is not None:
         draws = [dataclasses.replace(d, tle_epoch_unix=float(epochs[d.pass_id])) for d in draws]
@@ -340,14 +310,7 @@ def simulate_block(
         "series/snr": snr,
         "series/magnitude": magnitude,
     }
-    for k in (
-        "elevation_deg",
-        "range_km",
-        "phase_angle_deg",
-        "sun_altitude_deg",
-        "illumination",
-        "angular_rate_deg_s",
-    ):
+    for k in GEOMETRY_SERIES:
         out[f"series/{k}"] = geo[k]
     for m_i, name in enumerate(model.materials.names):
         out[f"series/area_{name}"] = material_area[:, :, m_i]
