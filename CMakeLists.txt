@@ -31,6 +31,7 @@ add_library(rsolc_engine STATIC
   cpp/src/brdf.cpp
   cpp/src/lightcurve.cpp
   cpp/src/mesh.cpp
+  cpp/src/nn.cpp
   cpp/src/noise.cpp
   cpp/src/optimize.cpp
   cpp/src/parallel.cpp
@@ -50,6 +51,7 @@ if(RSOLC_BUILD_PYTHON)
     python/bindings/bind_brdf.cpp
     python/bindings/bind_lightcurve.cpp
     python/bindings/bind_mesh.cpp
+    python/bindings/bind_nn.cpp
     python/bindings/bind_noise.cpp
     python/bindings/bind_optimize.cpp
     python/bindings/bind_radiometry.cpp)
@@ -58,6 +60,7 @@ if(RSOLC_BUILD_PYTHON)
   install(TARGETS _core DESTINATION rsolc)
   # The shipped data travel inside the package (rsolc.paths.data_path).
   install(DIRECTORY data/ DESTINATION rsolc/data)
+  install(DIRECTORY models/ DESTINATION rsolc/models)
 endif()
 
 if(BUILD_TESTING)
@@ -69,6 +72,7 @@ if(BUILD_TESTING)
     tests/cpp/test_brdf.cpp
     tests/cpp/test_lightcurve.cpp
     tests/cpp/test_mesh.cpp
+    tests/cpp/test_nn.cpp
     tests/cpp/test_noise.cpp
     tests/cpp/test_optimize.cpp
     tests/cpp/test_radiometry.cpp)

@@ -549,6 +549,237 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
     click.echo(f"wrote {out}")
 
 
+@cli.command()
+@click.argument("dataset", type=click.Path(dir_okay=False))
+@click.option(
+    "--arch",
+    type=click.Choice(["paper", "rsolc"]),
+    default="paper",
+    show_default=True,
+    help="paper: Sect. 6.3.1 exactly; rsolc: counts + gap mask + geometry channels.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The model file (.keras); .keras.json and .keras.npz go beside it.",
+)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
+@click.option(
+    "--epochs",
+    "max_epochs",
+    default=400,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Most epochs (early stopping usually ends sooner).",
+)
+@click.option(
+    "--patience",
+    default=45,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Early-stopping patience on the validation loss (paper: 45).",
+)
+@click.option("--batch-size", default=32, show_default=True, type=click.IntRange(1))
+@click.option("--learning-rate", default=1e-3, show_default=True, type=click.FloatRange(min=0))
+@click.option("--dropout", default=0.6, show_default=True, type=click.FloatRange(0, 0.95))
+@click.option(
+    "--activity-l2",
+    default=1e-5,
+    show_default=True,
+    type=click.FloatRange(min=0),
+    help="L2 activity regularisation of the convolutions (paper arch).",
+)
+@click.option(
+    "--validation-fraction",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(0.01, 0.5),
+    help="Share of the training split held out for early stopping.",
+)
+@click.option("--overwrite", is_flag=True, help="Replace an existing model.")
+@click.option("--quiet", "-q", is_flag=True, help="No per-epoch progress.")
+def train(
+    dataset: str,
+    arch: str,
+    output: str,
+    seed: int,
+    max_epochs: int,
+    patience: int,
+    batch_size: int,
+    learning_rate: float,
+    dropout: float,
+    activity_l2: float,
+    validation_fraction: float,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
+    """Train a classifier on a dataset's training split (Keras, CPU).
+
+    \b
+    Example:
+      rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
+      rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
+    """
+    from rsolc.models import Hyper
+    from rsolc.training import export_model
+    from rsolc.training import train as run_train
+
+    hyper = Hyper(
+        learning_rate=learning_rate,
+        batch_size=batch_size,
+        max_epochs=max_epochs,
+        patience=patience,
+        dropout=dropout,
+        activity_l2=activity_l2,
+        validation_fraction=validation_fraction,
+    )
+
+    def report(epoch: int, logs: dict[str, float]) -> None:
+        if not quiet:
+            click.echo(
+                f"epoch {epoch:4d}  loss {logs.get('loss', float('nan')):.4f}  "
+                f"acc {logs.get('accuracy', float('nan')):.4f}  "
+                f"val_loss {logs.get('val_loss', float('nan')):.4f}  "
+                f"val_acc {logs.get('val_accuracy', float('nan')):.4f}",
+                err=True,
+            )
+
+    result = run_train(
+        dataset, output, arch=arch, hyper=hyper, seed=seed, on_epoch=report, overwrite=overwrite
+    )
+    export_model(output)
+    click.echo(
+        f"wrote {output} ({result.epochs} epochs, best {result.best_epoch}, "
+        f"{result.seconds_per_epoch:.1f} s/epoch, best val_loss {result.best_val_loss:.4f})"
+    )
+
+
+@cli.command("export-model")
+@click.argument("model", type=click.Path(dir_okay=False))
+def export_model_cmd(model: str) -> None:
+    """Write a model's weights for the C++ forward pass (MODEL.keras.npz).
+
+    \b
+    Example:
+      rsolc export-model models/paper.keras
+    """
+    from rsolc.training import export_model
+
+    click.echo(f"wrote {export_model(model)}")
+
+
+@cli.command()
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.argument("dataset", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the results as JSON here (and a PNG beside it).",
+)
+@click.option(
+    "--gap-fraction",
+    default=0.2,
+    show_default=True,
+    type=click.FloatRange(0, 0.9),
+    help="Share of samples removed in random gaps for the robustness score.",
+)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+def evaluate(
+    model: str, dataset: str, output: str | None, gap_fraction: float, seed: int, as_json: bool
+) -> None:
+    """Score a model on a dataset's test split (paper Figs. 12 and 13).
+
+    \b
+    Example:
+      rsolc evaluate models/paper.keras data.h5 -o eval.json
+    """
+    from rsolc.evaluation import evaluate as run_eval
+    from rsolc.evaluation import plot_evaluation
+    from rsolc.fileio import atomic_output
+
+    result = run_eval(model, dataset, gap_fraction=gap_fraction, seed=seed)
+    if output is not None:
+        with atomic_output(output) as tmp:
+            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        plot_evaluation(result, Path(output).with_suffix(".png"))
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+        return
+    click.echo(
+        f"{result['arch']} on {result['curves']} test curves: accuracy "
+        f"{100 * result['accuracy']:.1f} % ({100 * result['with_gaps']['accuracy']:.1f} % "
+        f"with {100 * gap_fraction:.0f} % of samples in gaps)"
+    )
+    names = result["class_order"]
+    click.echo(
+        "confusion (rows: true, columns: predicted): " + " ".join(f"{n[:5]:>6}" for n in names)
+    )
+    for n, row in zip(names, result["confusion"], strict=True):
+        click.echo(f"  {n:<13}" + " ".join(f"{v:6.2f}" for v in row))
+    snr = result["inactive_by_peak_snr"]
+    click.echo(
+        "inactive by peak SNR: "
+        + ", ".join(f"{k} {100 * v['accuracy']:.0f} %" for k, v in snr.items() if v["curves"])
+    )
+    if output is not None:
+        click.echo(f"wrote {output} and {Path(output).with_suffix('.png')}")
+
+
+@cli.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option(
+    "--model",
+    "-m",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="A model trained by rsolc train (default: the shipped one).",
+)
+@click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
+def classify(files: tuple[str, ...], model: str | None, as_json: bool) -> None:
+    """Classify recorded light curves: accelerating, inactive, stabilizing, tumbling.
+
+    FILES are plain CSVs (columns time, ISO-8601 UTC or seconds, and counts)
+    or ECSV recordings written by rsolc (which carry the geometry the
+    rsolc network also uses).
+
+    \b
+    Example:
+      rsolc classify curve.ecsv other.csv --json
+    """
+    import numpy as np
+
+    from rsolc.classifier import load_classifier
+    from rsolc.paths import DEFAULT_MODEL, model_path
+    from rsolc.recording import read_recording
+
+    clf = load_classifier(model or model_path(DEFAULT_MODEL))
+    rows: list[dict[str, Any]] = []
+    for f in files:
+        rec = read_recording(f, min_samples=clf.preprocessing.min_samples)
+        p = clf.probabilities(clf.prepare_recording(rec))[0]
+        rows.append(
+            {
+                "file": f,
+                "class": clf.class_names[int(np.argmax(p))],
+                "probabilities": {n: float(v) for n, v in zip(clf.class_names, p, strict=True)},
+            }
+        )
+    if as_json:
+        click.echo(json.dumps(rows, indent=2))
+        return
+    click.echo(f"{'file':<40} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in clf.class_names))
+    for r in rows:
+        click.echo(
+            f"{r['file']:<40} {r['class']:<13}"
+            + "".join(f"{r['probabilities'][n]:>13.3f}" for n in clf.class_names)
+        )
+
+
 @cli.group()
 def plot() -> None:
     """Draw figures (PNG or PDF by the output's suffix).

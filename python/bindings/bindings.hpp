@@ -72,6 +72,7 @@ void bind_attitude(py::module_& m);
 void bind_brdf(py::module_& m);
 void bind_lightcurve(py::module_& m);
 void bind_mesh(py::module_& m);
+void bind_nn(py::module_& m);
 void bind_noise(py::module_& m);
 void bind_optimize(py::module_& m);
 void bind_radiometry(py::module_& m);

@@ -14,6 +14,7 @@ PYBIND11_MODULE(_core, m) {
   rsolc_py::bind_brdf(m);
   rsolc_py::bind_lightcurve(m);
   rsolc_py::bind_mesh(m);
+  rsolc_py::bind_nn(m);
   rsolc_py::bind_noise(m);
   rsolc_py::bind_optimize(m);
   rsolc_py::bind_radiometry(m);

@@ -23,3 +23,13 @@ DEFAULT_MATERIALS = "materials.toml"
 DEFAULT_TELESCOPE = "telescope.toml"
 DEFAULT_SITE = "site_atlanta.toml"
 DEFAULT_TLE = "tle/cryosat2_2010_2022.tle"
+
+
+def model_path(*parts: str) -> Path:
+    """Path of a shipped model (installed as rsolc/models, or the repository's models/)."""
+    installed = _PACKAGE / "models"
+    base = installed if installed.is_dir() else _PACKAGE.parents[1] / "models"
+    return base.joinpath(*parts)
+
+
+DEFAULT_MODEL = "rsolc.keras"

@@ -1,0 +1,115 @@
+"""Running a trained classifier: loading it, preparing curves, predicting.
+
+A model is a ``.keras`` file with two files beside it: ``.keras.json``
+(the preprocessing, class names and settings; without it the file is not
+an rsolc model) and ``.keras.npz`` (the exported weights). Prediction runs
+the C++ forward pass from the exported weights, so TensorFlow is needed
+only to train; the ``.keras`` file itself is only ever opened in Keras safe
+mode.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc.errors import InputError
+from rsolc.preprocess import Preprocessing, prepare, resample
+
+F64 = NDArray[np.float64]
+
+
+def sidecar_path(model_path: str | Path) -> Path:
+    """The JSON that travels with a model file."""
+    p = Path(model_path)
+    return p.with_name(p.name + ".json")
+
+
+def exported_path(model_path: str | Path) -> Path:
+    """The exported weights (C++ forward pass) of a model file."""
+    p = Path(model_path)
+    return p.with_name(p.name + ".npz")
+
+
+@dataclass
+class Classifier:
+    """A trained model ready to predict."""
+
+    path: Path
+    meta: dict[str, Any]
+    preprocessing: Preprocessing
+    class_names: tuple[str, ...]
+    _net: Any
+
+    def probabilities(self, x: NDArray[np.float32], threads: int = 0) -> F64:
+        """Class probabilities (N, K) for prepared inputs (N, length, C)."""
+        return np.asarray(
+            self._net.predict(np.ascontiguousarray(x, dtype=np.float64), threads=threads)
+        )
+
+    def prepare_recording(self, rec: Any) -> NDArray[np.float32]:
+        """One recording (rsolc.recording.Recording) as a (1, length, C) input."""
+        pre = self.preprocessing
+        time_s = np.asarray(rec.time_s, dtype=np.float64)
+        span = time_s[-1] - time_s[0]
+        needed = (pre.length - 1) / pre.rate_hz
+        if span < needed - 0.5 / pre.rate_hz:
+            raise InputError(
+                f"the recording spans {span:.1f} s; the model needs "
+                f"{needed:.1f} s at {pre.rate_hz:g} Hz ({pre.length} samples)",
+                path=rec.source,
+            )
+        counts = resample(time_s, np.asarray(rec.counts, dtype=np.float64), pre)[None, :]
+        series = {}
+        for name in pre.ancillary:
+            from rsolc.preprocess import _SOURCES
+
+            src = _SOURCES[name]
+            if src not in rec.series:
+                raise InputError(
+                    f"the model ({self.meta.get('arch')}) needs the column "
+                    f"{src!r}; a plain CSV has only time and counts: use an ECSV "
+                    "recording or a model without ancillary channels",
+                    path=rec.source,
+                )
+            series[src] = resample(time_s, np.asarray(rec.series[src], dtype=np.float64), pre)[
+                None, :
+            ]
+        try:
+            return prepare(counts, pre, series)
+        except InputError as exc:
+            raise InputError(exc.message, path=rec.source) from None
+
+
+def load_classifier(model_path: str | Path) -> Classifier:
+    """Load a model for prediction (no TensorFlow; nothing in the file is executed)."""
+    from rsolc.nn_export import ExportedModel, load_exported
+
+    p = Path(model_path)
+    if not p.is_file():
+        raise InputError("model file not found", path=p)
+    side = sidecar_path(p)
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        raise InputError(
+            f"not an rsolc model: {side.name} is missing or unreadable", path=p
+        ) from None
+    if not isinstance(meta, dict) or meta.get("format") != "rsolc-model":
+        raise InputError(f"not an rsolc model: {side.name} has no rsolc-model format", path=p)
+    weights = exported_path(p)
+    if not weights.is_file():
+        raise InputError(
+            f"the exported weights {weights.name} are missing; run 'rsolc export-model {p}'", path=p
+        )
+    try:
+        pre = Preprocessing.from_dict(meta["preprocessing"])
+        names = tuple(str(c) for c in meta["class_names"])
+    except (KeyError, TypeError) as exc:
+        raise InputError(f"not an rsolc model: bad sidecar ({exc})", path=p) from None
+    return Classifier(p, meta, pre, names, ExportedModel(load_exported(weights)))

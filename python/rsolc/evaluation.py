@@ -1,0 +1,144 @@
+"""Scoring a classifier on a dataset's test split (paper Figs. 12 and 13)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc.classifier import Classifier, load_classifier
+from rsolc.preprocess import prepare, random_gaps
+from rsolc.random import generator
+
+SNR_BINS = (0.0, 15.0, 20.0, 25.0, 30.0, float("inf"))
+SNR_LABELS = ("<15", "15-20", "20-25", "25-30", ">=30")
+
+
+def _series(data: dict[str, Any], clf: Classifier, idx: NDArray[np.int64]) -> dict[str, Any]:
+    from rsolc.preprocess import _SOURCES
+
+    return {
+        _SOURCES[c]: data[f"series/{_SOURCES[c]}"][idx].astype(np.float64)
+        for c in clf.preprocessing.ancillary
+    }
+
+
+def _accuracy(truth: NDArray[Any], pred: NDArray[Any]) -> float | None:
+    """Share of correct predictions; None (JSON null) for no curves."""
+    return float(np.mean(truth == pred)) if truth.size else None
+
+
+def score(
+    truth: NDArray[Any],
+    pred: NDArray[Any],
+    names: tuple[str, ...],
+    peak_snr: NDArray[Any],
+    peaks: NDArray[Any],
+) -> dict[str, Any]:
+    """Overall and per-class accuracy, the row-normalised confusion matrix
+    (rows: truth, in ``names`` order) and inactive accuracy by peak-SNR bin and
+    by the number of magnitude peaks."""
+    k = len(names)
+    confusion = np.zeros((k, k))
+    for t, p in zip(truth, pred, strict=True):
+        confusion[t, p] += 1
+    rows = confusion.sum(axis=1, keepdims=True)
+    inactive = truth == names.index("inactive")
+    by_snr = {}
+    for lo, hi, label in zip(SNR_BINS[:-1], SNR_BINS[1:], SNR_LABELS, strict=True):
+        m = inactive & (peak_snr >= lo) & (peak_snr < hi)
+        by_snr[label] = {"accuracy": _accuracy(truth[m], pred[m]), "curves": int(m.sum())}
+    by_peaks = {}
+    for label, m in (("<=1", inactive & (peaks <= 1)), (">=2", inactive & (peaks >= 2))):
+        by_peaks[label] = {"accuracy": _accuracy(truth[m], pred[m]), "curves": int(m.sum())}
+    return {
+        "accuracy": _accuracy(truth, pred),
+        "curves": int(truth.size),
+        "class_order": list(names),
+        "per_class": {
+            n: float(confusion[i, i] / rows[i, 0]) if rows[i, 0] else float("nan")
+            for i, n in enumerate(names)
+        },
+        "confusion": (confusion / np.where(rows > 0, rows, 1)).tolist(),
+        "inactive_by_peak_snr": by_snr,
+        "inactive_by_magnitude_peaks": by_peaks,
+    }
+
+
+def evaluate(
+    model: str | Path, dataset: str | Path, *, gap_fraction: float = 0.2, seed: int = 0
+) -> dict[str, Any]:
+    """Score a model on the dataset's stored test split, without and with gaps.
+
+    The gapped run removes exactly ``gap_fraction`` of each curve's samples
+    in 1–5 random runs (keyed by ``seed``) before the model sees it.
+    """
+    from rsolc.dataset import read_dataset
+
+    clf = load_classifier(model)
+    data = read_dataset(dataset)
+    names = tuple(data["class_names"])
+    test = np.flatnonzero(data["split"] == 1)
+    counts = data["counts"][test].astype(np.float64)
+    truth = data["labels"][test].astype(np.int64)
+    series = _series(data, clf, test)
+    pred = np.argmax(clf.probabilities(prepare(counts, clf.preprocessing, series)), axis=1)
+    result = score(
+        truth, pred, names, data["meta/peak_snr"][test], data["meta/n_magnitude_peaks"][test]
+    )
+    gapped = random_gaps(counts, generator(seed, 0, "evaluation-gaps"), gap_fraction, exact=True)
+    pred_gap = np.argmax(clf.probabilities(prepare(gapped, clf.preprocessing, series)), axis=1)
+    result["with_gaps"] = {
+        "gap_fraction": gap_fraction,
+        "accuracy": _accuracy(truth, pred_gap),
+        "drop_points": 100 * (result["accuracy"] - _accuracy(truth, pred_gap)),
+    }
+    result["model"] = str(model)
+    result["arch"] = clf.meta.get("arch")
+    result["dataset"] = str(dataset)
+    return result
+
+
+def plot_evaluation(result: dict[str, Any], path: str | Path) -> Path:
+    """The confusion matrix (Fig. 12) and inactive accuracy by peak SNR and
+    by magnitude peaks (Fig. 13)."""
+    from rsolc.plots import _pyplot, save_figure
+
+    plt = _pyplot()
+    names = result["class_order"]
+    cm = np.array(result["confusion"])
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.5), gridspec_kw={"width_ratios": [1.2, 1, 0.6]})
+    im = axes[0].imshow(cm, vmin=0, vmax=1, cmap="Blues")
+    for i in range(len(names)):
+        for j in range(len(names)):
+            axes[0].text(
+                j,
+                i,
+                f"{cm[i, j]:.2f}",
+                ha="center",
+                va="center",
+                color="white" if cm[i, j] > 0.5 else "black",
+            )
+    axes[0].set_xticks(range(len(names)), names, rotation=30)
+    axes[0].set_yticks(range(len(names)), names)
+    axes[0].set_xlabel("predicted")
+    axes[0].set_ylabel("true")
+    axes[0].set_title(f"{result.get('arch')}: accuracy {100 * result['accuracy']:.1f} %")
+    fig.colorbar(im, ax=axes[0], fraction=0.046)
+    for ax, key, title in (
+        (axes[1], "inactive_by_peak_snr", "inactive: by peak SNR"),
+        (axes[2], "inactive_by_magnitude_peaks", "inactive: by peaks"),
+    ):
+        bins = result[key]
+        labels = list(bins)
+        acc = [100 * (bins[b]["accuracy"] or 0.0) for b in labels]
+        ax.bar(labels, acc, color="C1")
+        for x, (b, a) in enumerate(zip(labels, acc, strict=True)):
+            ax.text(x, a + 1, f"{a:.0f} %\n(n={bins[b]['curves']})", ha="center", fontsize=8)
+        ax.set_ylim(0, 115)
+        ax.set_ylabel("accuracy [%]")
+        ax.set_title(title)
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -1,0 +1,256 @@
+"""Training and evaluating the classifiers on a simulated dataset.
+
+``train`` fits a network on the dataset's stored training split, holding out
+a stratified validation share of it for early stopping (the test split is
+never seen while training), and writes the Keras model, its sidecar (the
+preprocessing, the class names, the settings and the history) and the
+exported weights the C++ forward pass runs from. ``evaluate`` scores a model
+on the stored test split as the paper's Figs. 12 and 13 do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc._version import __version__
+from rsolc.classifier import exported_path, sidecar_path
+from rsolc.errors import InputError
+from rsolc.fileio import atomic_output
+from rsolc.models import ARCH_CHANNELS, Hyper, build_model
+from rsolc.preprocess import Preprocessing, prepare, random_gaps
+from rsolc.random import generator
+
+SNR_BINS = (0.0, 15.0, 20.0, 25.0, 30.0, float("inf"))
+SNR_LABELS = ("<15", "15-20", "20-25", "25-30", ">=30")
+
+
+def _quiet_tensorflow() -> None:
+    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+
+
+def _series(data: dict[str, Any], pre: Preprocessing, idx: NDArray[np.int64]) -> dict[str, Any]:
+    from rsolc.preprocess import _SOURCES
+
+    return {
+        src: data[f"series/{src}"][idx].astype(np.float64)
+        for ch, src in _SOURCES.items()
+        if ch in pre.channels
+    }
+
+
+def _onehot(labels: NDArray[Any], k: int) -> NDArray[np.float32]:
+    out = np.zeros((labels.size, k), dtype=np.float32)
+    out[np.arange(labels.size), labels.astype(np.int64)] = 1.0
+    return out
+
+
+def split_validation(
+    labels: NDArray[Any], train_idx: NDArray[np.int64], fraction: float, seed: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Stratified (fit, validation) indices out of the training split."""
+    rng = generator(seed, 0, "validation")
+    val: list[int] = []
+    for c in np.unique(labels[train_idx]):
+        members = train_idx[labels[train_idx] == c]
+        k = round(fraction * members.size)
+        val += rng.permutation(members)[:k].tolist()
+    val_idx = np.sort(np.array(val, dtype=np.int64))
+    fit_idx = np.setdiff1d(train_idx, val_idx)
+    return fit_idx, val_idx
+
+
+@dataclass
+class TrainResult:
+    """What ``train`` did."""
+
+    model_path: Path
+    epochs: int
+    best_epoch: int
+    seconds: float
+    seconds_per_epoch: float
+    best_val_loss: float
+    history: dict[str, list[float]]
+
+
+def train(
+    dataset: str | Path,
+    output: str | Path,
+    *,
+    arch: str = "paper",
+    hyper: Hyper = Hyper(),  # noqa: B008 - frozen dataclass
+    seed: int = 0,
+    on_epoch: Callable[[int, dict[str, float]], None] | None = None,
+    overwrite: bool = False,
+) -> TrainResult:
+    """Train a classifier on a dataset's training split and save it.
+
+    Parameters
+    ----------
+    dataset : path
+        An HDF5 dataset written by ``rsolc simulate``.
+    output : path
+        The model file (``.keras``); ``.keras.json`` and ``.keras.npz``
+        are written beside it.
+    arch : {"paper", "rsolc"}
+    hyper : Hyper
+    seed : int
+        Keras, the gap augmentation and the validation split are keyed by it.
+    on_epoch : callable, optional
+        Called after every epoch with (epoch, logs).
+    """
+    _quiet_tensorflow()
+    out = Path(output)
+    if out.suffix != ".keras":
+        raise InputError("the model file must end in .keras", path=out)
+    if out.exists() and not overwrite:
+        raise InputError("output exists; pass --overwrite to replace it", path=out)
+    if arch not in ARCH_CHANNELS:
+        raise InputError(f"unknown --arch {arch!r}; expected one of {', '.join(ARCH_CHANNELS)}")
+    from rsolc.dataset import read_dataset
+
+    data = read_dataset(dataset)
+    names = tuple(data["class_names"])
+    counts = data["counts"].astype(np.float64)
+    labels = data["labels"].astype(np.int64)
+    split = data["split"]
+    cfg = data["config"]
+    pre = Preprocessing(length=counts.shape[1], rate_hz=cfg.rate_hz, channels=ARCH_CHANNELS[arch])
+    train_idx = np.flatnonzero(split == 0)
+    fit_idx, val_idx = split_validation(labels, train_idx, hyper.validation_fraction, seed)
+    import keras
+
+    keras.utils.set_random_seed(seed)
+    model = build_model(arch, pre.length, len(pre.channels), len(names), hyper)
+    rng = generator(seed, 0, "gaps")
+    x_val = prepare(counts[val_idx], pre, _series(data, pre, val_idx))
+    y_val = _onehot(labels[val_idx], len(names))
+
+    class Batches(keras.utils.PyDataset):  # type: ignore[misc]
+        """Training batches with fresh random gaps on half of the curves each epoch."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.order = fit_idx.copy()
+
+        def __len__(self) -> int:
+            return int(np.ceil(self.order.size / hyper.batch_size))
+
+        def __getitem__(self, i: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
+            idx = np.sort(self.order[i * hyper.batch_size : (i + 1) * hyper.batch_size])
+            c = counts[idx]
+            gapped = rng.uniform(size=idx.size) < 0.5
+            if gapped.any():
+                c = c.copy()
+                c[gapped] = random_gaps(c[gapped], rng, pre.gap_fraction_train)
+            return prepare(c, pre, _series(data, pre, idx)), _onehot(labels[idx], len(names))
+
+        def on_epoch_end(self) -> None:
+            self.order = rng.permutation(fit_idx)
+
+    class Report(keras.callbacks.Callback):  # type: ignore[misc]
+        def on_epoch_end(self, epoch: int, logs: dict[str, float] | None = None) -> None:
+            if on_epoch is not None:
+                on_epoch(epoch + 1, dict(logs or {}))
+
+    stop = keras.callbacks.EarlyStopping(
+        monitor="val_loss", patience=hyper.patience, restore_best_weights=True
+    )
+    t0 = time.perf_counter()
+    history = model.fit(
+        Batches(),
+        validation_data=(x_val, y_val),
+        epochs=hyper.max_epochs,
+        callbacks=[stop, Report()],
+        verbose=0,
+        shuffle=False,
+    )
+    seconds = time.perf_counter() - t0
+    hist = {k: [float(v) for v in vals] for k, vals in history.history.items()}
+    epochs = len(hist.get("loss", []))
+    best_epoch = int(np.argmin(hist["val_loss"])) + 1 if epochs else 0
+    _save(
+        model,
+        out,
+        {
+            "format": "rsolc-model",
+            "format_version": 1,
+            "rsolc_version": __version__,
+            "arch": arch,
+            "class_names": list(names),
+            "preprocessing": pre.as_dict(),
+            "hyper": hyper.as_dict(),
+            "seed": seed,
+            "dataset": str(dataset),
+            "dataset_sha256": _sha256(Path(dataset)),
+            "dataset_config": json.loads(cfg.to_json()),
+            "epochs": epochs,
+            "best_epoch": best_epoch,
+            "train_seconds": seconds,
+            "history": hist,
+        },
+    )
+    return TrainResult(
+        out,
+        epochs,
+        best_epoch,
+        seconds,
+        seconds / max(1, epochs),
+        float(min(hist["val_loss"])) if epochs else float("nan"),
+        hist,
+    )
+
+
+def _save(model: Any, out: Path, meta: dict[str, Any]) -> None:
+    with atomic_output(out, overwrite=True) as tmp:
+        keras_tmp = tmp.with_suffix(".keras")
+        model.save(keras_tmp)
+        os.replace(keras_tmp, tmp)
+    with atomic_output(sidecar_path(out), overwrite=True) as tmp:
+        tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
+
+
+def load_keras(model_path: str | Path) -> Any:
+    """A trained model, loaded in Keras safe mode (no code in the file runs)."""
+    _quiet_tensorflow()
+    import keras
+
+    p = Path(model_path)
+    if not p.is_file():
+        raise InputError("model file not found", path=p)
+    try:
+        return keras.saving.load_model(p, safe_mode=True, compile=False)
+    except Exception as exc:
+        raise InputError(
+            f"not an rsolc model ({type(exc).__name__}: {exc})".splitlines()[0], path=p
+        ) from None
+
+
+def export_model(model_path: str | Path) -> Path:
+    """Write the weights the C++ forward pass runs from, beside the model."""
+    from rsolc.nn_export import export_keras, save_exported
+
+    target = exported_path(model_path)
+    with atomic_output(target, overwrite=True) as tmp:
+        save_exported(export_keras(load_keras(model_path)), tmp)
+    return target
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+__all__ = ["SNR_BINS", "SNR_LABELS", "TrainResult", "exported_path", "sidecar_path", "train"]

@@ -1,0 +1,186 @@
+"""Training, evaluation and classification end to end on a small dataset."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
+
+from rsolc.classifier import exported_path, load_classifier, sidecar_path
+from rsolc.dataset import export_curve, prepare_job, read_dataset, simulate_dataset
+from rsolc.errors import InputError
+from rsolc.models import Hyper
+from rsolc.preprocess import Preprocessing, prepare, random_gaps, resample
+from rsolc.random import generator
+from rsolc.simulate import SimulationConfig
+from rsolc.training import export_model, load_keras, train
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "rsolc_cli.main", *args], capture_output=True, text=True, check=False
+    )
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    root = tmp_path_factory.mktemp("ml")
+    job = prepare_job(
+        start="2015-09-01T00:00:00Z", end="2015-12-01T00:00:00Z", cache_dir=str(root / "cache")
+    )
+    data = root / "small.h5"
+    simulate_dataset(SimulationConfig(n_curves=60, seed=5), job, data, shard_size=30)
+    model = root / "paper.keras"
+    result = train(
+        data, model, arch="paper", seed=3, hyper=Hyper(max_epochs=3, patience=2, batch_size=16)
+    )
+    export_model(model)
+    return {"root": root, "data": data, "model": model, "result": result}
+
+
+def test_training_writes_model_sidecar_and_weights(small: dict[str, Any]) -> None:
+    model = small["model"]
+    assert model.is_file() and sidecar_path(model).is_file() and exported_path(model).is_file()
+    meta = json.loads(sidecar_path(model).read_text(encoding="utf-8"))
+    assert meta["format"] == "rsolc-model"
+    assert meta["arch"] == "paper"
+    assert meta["class_names"] == ["accelerating", "inactive", "stabilizing", "tumbling"]
+    assert meta["preprocessing"]["length"] == 1200
+    assert 1 <= small["result"].epochs <= 3
+
+
+def test_cpp_forward_pass_matches_keras(small: dict[str, Any]) -> None:
+    data = read_dataset(small["data"])
+    clf = load_classifier(small["model"])
+    x = prepare(data["counts"][:20].astype(np.float64), clf.preprocessing)
+    keras_p = np.asarray(load_keras(small["model"])(x, training=False))
+    cpp_p = clf.probabilities(x)
+    np.testing.assert_allclose(cpp_p, keras_p, atol=1e-5, rtol=0)
+    np.testing.assert_allclose(cpp_p.sum(axis=1), 1.0, atol=1e-12)
+
+
+def test_save_and_load_give_identical_predictions(small: dict[str, Any], tmp_path: Path) -> None:
+    data = read_dataset(small["data"])
+    x = prepare(
+        data["counts"][:10].astype(np.float64), load_classifier(small["model"]).preprocessing
+    )
+    a = load_keras(small["model"])(x, training=False)
+    copy = tmp_path / "copy.keras"
+    load_keras(small["model"]).save(copy)
+    b = load_keras(copy)(x, training=False)
+    assert np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_evaluate_reports_the_paper_metrics(small: dict[str, Any], tmp_path: Path) -> None:
+    out = tmp_path / "eval.json"
+    res = run("evaluate", str(small["model"]), str(small["data"]), "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(out.read_text(encoding="utf-8"))
+    assert 0.0 <= doc["accuracy"] <= 1.0
+    assert doc["class_order"] == ["accelerating", "inactive", "stabilizing", "tumbling"]
+    cm = np.array(doc["confusion"])
+    assert cm.shape == (4, 4)
+    np.testing.assert_allclose(cm.sum(axis=1), 1.0)
+    assert set(doc["inactive_by_peak_snr"]) == {"<15", "15-20", "20-25", "25-30", ">=30"}
+    assert set(doc["inactive_by_magnitude_peaks"]) == {"<=1", ">=2"}
+    assert doc["curves"] == 12  # 20 % of 60
+    assert out.with_suffix(".png").is_file()
+
+
+def test_classify_ecsv_and_plain_csv(small: dict[str, Any], tmp_path: Path) -> None:
+    ecsv = tmp_path / "c.ecsv"
+    export_curve(small["data"], 1, ecsv)
+    data = read_dataset(small["data"])
+    csv = tmp_path / "c.csv"
+    lines = ["time,counts"] + [
+        f"{t:.1f},{c}" for t, c in zip(data["time_s"], data["counts"][1], strict=True)
+    ]
+    csv.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    res = run("classify", str(ecsv), str(csv), "--model", str(small["model"]), "--json")
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout)
+    assert len(rows) == 2
+    for r in rows:
+        assert abs(sum(r["probabilities"].values()) - 1.0) < 1e-9
+    # Same curve, same counts: the same answer from both formats.
+    assert rows[0]["probabilities"] == pytest.approx(rows[1]["probabilities"], abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("t,counts\n0,1\n0.1,2\n", "time"),
+        ("time,counts\n0,1\n0,2\n", "bad.csv:3: duplicated time"),
+        ("time,counts\n" + "".join(f"{i / 10},nan\n" for i in range(1300)), "NaN"),
+        ("time,counts\n" + "".join(f"{i / 10},5\n" for i in range(50)), "needed"),
+    ],
+)
+def test_classify_bad_input_is_one_line_exit_2(
+    small: dict[str, Any], tmp_path: Path, content: str, message: str
+) -> None:
+    f = tmp_path / "bad.csv"
+    f.write_text(content, encoding="utf-8")
+    res = run("classify", str(f), "--model", str(small["model"]))
+    assert res.returncode == 2
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert message in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_not_an_rsolc_model(tmp_path: Path, small: dict[str, Any]) -> None:
+    fake = tmp_path / "fake.keras"
+    fake.write_bytes(b"not a model")
+    with pytest.raises(InputError, match="not an rsolc model"):
+        load_classifier(fake)
+    with pytest.raises(InputError, match="not an rsolc model"):
+        load_keras(fake)
+    res = run("classify", str(small["data"]), "--model", str(fake))
+    assert res.returncode == 2
+
+
+def test_safe_mode_refuses_code_in_a_model_file(tmp_path: Path) -> None:
+    import keras
+
+    m = keras.Sequential([keras.Input(shape=(4,)), keras.layers.Lambda(lambda x: x * 2)])
+    path = tmp_path / "lambda.keras"
+    m.save(path)
+    with pytest.raises(InputError, match="not an rsolc model"):
+        load_keras(path)
+
+
+def test_random_gaps_remove_the_asked_share() -> None:
+    rng = generator(1, 0, "test")
+    x = np.ones((50, 1200))
+    g = random_gaps(x, rng, 0.2, exact=True)
+    share = np.isnan(g).mean(axis=1)
+    assert np.all(share <= 0.2 + 1e-9)
+    assert np.median(share) > 0.15
+
+
+def test_preprocessing_fills_gaps_and_flags_them() -> None:
+    pre = Preprocessing(channels=("counts", "mask"))
+    c = np.linspace(0, 100, 1200)[None, :].copy()
+    c[0, 300:400] = np.nan
+    x = prepare(c, pre)
+    assert x.shape == (1, 1200, 2)
+    assert np.all(np.isfinite(x))
+    assert x[0, 350, 1] == 0.0 and x[0, 10, 1] == 1.0
+
+
+def test_resample_keeps_gaps_and_the_grid() -> None:
+    pre = Preprocessing(length=100, rate_hz=10.0)
+    t = np.arange(0, 10.0, 0.05)  # 20 Hz recording
+    v = np.sin(t)
+    v[40:60] = np.nan
+    r = resample(t, v, pre)
+    assert r.shape == (100,)
+    assert np.isnan(r[25])
+    np.testing.assert_allclose(r[5], np.sin(0.5), atol=1e-9)
