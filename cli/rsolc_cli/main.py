@@ -90,14 +90,16 @@ def demo(
         return
     click.echo(
         f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
-        f"{'peak SNR':>10}{'peaks':>6}{'med DC':>9}  split"
+        f"{'peak SNR':>10}{'peaks':>6}{'med DC':>9}  split  predicted (p)"
     )
     for r in result.rows:
         click.echo(
             f"{r.index:>3} {r.label:<13}{r.kind:<23}{r.omega0_deg_s:>9.1f}"
             f"{r.max_elevation_deg:>8.1f}{r.peak_snr:>10.1f}{r.magnitude_peaks:>6d}"
-            f"{r.median_counts:>9.0f}  {r.split}"
+            f"{r.median_counts:>9.0f}  {r.split:<5}  {r.predicted} ({r.p_predicted:.2f})"
         )
+    correct = sum(r.predicted == r.label for r in result.rows)
+    click.echo(f"shipped model: {correct} of {len(result.rows)} curves classified correctly")
     click.echo("files:")
     for name, path in result.files.items():
         click.echo(f"  {name:<22}{path}")
@@ -754,29 +756,45 @@ def classify(files: tuple[str, ...], model: str | None, as_json: bool) -> None:
     import numpy as np
 
     from rsolc.classifier import load_classifier
-    from rsolc.paths import DEFAULT_MODEL, model_path
+    from rsolc.paths import DEFAULT_MODEL, FALLBACK_MODEL, model_path
     from rsolc.recording import read_recording
 
-    clf = load_classifier(model or model_path(DEFAULT_MODEL))
+    # Without --model: the rsolc network where a recording carries the geometry
+    # it uses (ECSV), the paper's network for counts alone (plain CSV).
+    chosen = (
+        [load_classifier(model)]
+        if model
+        else [
+            load_classifier(model_path(DEFAULT_MODEL)),
+            load_classifier(model_path(FALLBACK_MODEL)),
+        ]
+    )
     rows: list[dict[str, Any]] = []
     for f in files:
-        rec = read_recording(f, min_samples=clf.preprocessing.min_samples)
+        rec = read_recording(f, min_samples=min(c.preprocessing.min_samples for c in chosen))
+        clf = next(
+            (c for c in chosen if all(src in rec.series for src in c.required_columns())),
+            chosen[-1],
+        )
         p = clf.probabilities(clf.prepare_recording(rec))[0]
         rows.append(
             {
                 "file": f,
                 "class": clf.class_names[int(np.argmax(p))],
                 "probabilities": {n: float(v) for n, v in zip(clf.class_names, p, strict=True)},
+                "model": str(clf.path),
             }
         )
     if as_json:
         click.echo(json.dumps(rows, indent=2))
         return
-    click.echo(f"{'file':<40} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in clf.class_names))
+    names = chosen[0].class_names
+    click.echo(f"{'file':<40} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in names) + "  model")
     for r in rows:
         click.echo(
             f"{r['file']:<40} {r['class']:<13}"
-            + "".join(f"{r['probabilities'][n]:>13.3f}" for n in clf.class_names)
+            + "".join(f"{r['probabilities'][n]:>13.3f}" for n in names)
+            + f"  {Path(r['model']).name}"
         )
 
 

@@ -52,6 +52,12 @@ class Classifier:
             self._net.predict(np.ascontiguousarray(x, dtype=np.float64), threads=threads)
         )
 
+    def required_columns(self) -> tuple[str, ...]:
+        """Per-sample columns a recording must have besides time and counts."""
+        from rsolc.preprocess import _SOURCES
+
+        return tuple(_SOURCES[c] for c in self.preprocessing.ancillary)
+
     def prepare_recording(self, rec: Any) -> NDArray[np.float32]:
         """One recording (rsolc.recording.Recording) as a (1, length, C) input."""
         pre = self.preprocessing

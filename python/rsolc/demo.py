@@ -3,7 +3,8 @@
 Simulates curves of the shipped CubeSat on real CryoSat-2 passes over
 Atlanta (one year of the TLE history, so that the first run's pass search
 is short), writes the dataset, its overview figure, one figure per class
-and one ECSV recording, and summarises the curves.
+and one ECSV recording, classifies every curve with the shipped model, and
+prints true against predicted class.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ class CurveSummary:
     magnitude_peaks: int
     median_counts: float
     split: str
+    predicted: str
+    p_predicted: float
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -78,6 +81,7 @@ def run_demo(
         shard_size=max(4, n_curves // max(1, 2 * workers)),
     )
     data = read_dataset(data_file)
+    predicted, confidence = _classify(data)
     files = {"dataset": str(data_file)}
     files["dataset_plot"] = str(plot_dataset(data, out / "dataset.png"))
     labels = data["labels"]
@@ -99,7 +103,21 @@ def run_demo(
             magnitude_peaks=int(data["meta/n_magnitude_peaks"][i]),
             median_counts=float(np.median(data["counts"][i])),
             split="test" if data["split"][i] else "train",
+            predicted=predicted[i],
+            p_predicted=float(confidence[i]),
         )
         for i in range(n_curves)
     ]
     return DemoResult(rows, files)
+
+
+def _classify(data: dict[str, Any]) -> tuple[list[str], Any]:
+    """The shipped model's prediction for every curve of a dataset."""
+    from rsolc.classifier import load_classifier
+    from rsolc.paths import DEFAULT_MODEL, model_path
+    from rsolc.preprocess import prepare
+
+    clf = load_classifier(model_path(DEFAULT_MODEL))
+    series = {src: data[f"series/{src}"].astype(np.float64) for src in clf.required_columns()}
+    p = clf.probabilities(prepare(data["counts"].astype(np.float64), clf.preprocessing, series))
+    return [clf.class_names[int(k)] for k in np.argmax(p, axis=1)], p.max(axis=1)

@@ -32,4 +32,5 @@ def model_path(*parts: str) -> Path:
     return base.joinpath(*parts)
 
 
-DEFAULT_MODEL = "rsolc.keras"
+DEFAULT_MODEL = "rsolc.keras"  # needs the geometry columns of an ECSV recording
+FALLBACK_MODEL = "paper.keras"  # counts alone

@@ -184,3 +184,18 @@ def test_resample_keeps_gaps_and_the_grid() -> None:
     assert r.shape == (100,)
     assert np.isnan(r[25])
     np.testing.assert_allclose(r[5], np.sin(0.5), atol=1e-9)
+
+
+def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
+    from rsolc.paths import data_path
+
+    samples = sorted(data_path("samples").glob("sample_*.ecsv")) + sorted(
+        data_path("samples").glob("sample_*.csv"))
+    assert len(samples) == 8
+    res = run("classify", *map(str, samples), "--json")
+    assert res.returncode == 0, res.stderr
+    rows = json.loads(res.stdout)
+    assert [Path(r["model"]).name for r in rows] == ["rsolc.keras"] * 4 + ["paper.keras"] * 4
+    for r in rows:
+        assert r["class"] in r["probabilities"]
+        assert abs(sum(r["probabilities"].values()) - 1.0) < 1e-9
