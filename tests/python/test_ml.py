@@ -190,7 +190,8 @@ def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
     from rsolc.paths import data_path
 
     samples = sorted(data_path("samples").glob("sample_*.ecsv")) + sorted(
-        data_path("samples").glob("sample_*.csv"))
+        data_path("samples").glob("sample_*.csv")
+    )
     assert len(samples) == 8
     res = run("classify", *map(str, samples), "--json")
     assert res.returncode == 0, res.stderr
