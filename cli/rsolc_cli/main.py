@@ -690,11 +690,28 @@ def export_model_cmd(model: str) -> None:
     help="Share of samples removed in random gaps for the robustness score.",
 )
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0))
+@click.option(
+    "--splits",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Also retrain on N random stratified splits and report mean +- std.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the results as JSON.")
 def evaluate(
-    model: str, dataset: str, output: str | None, gap_fraction: float, seed: int, as_json: bool
+    model: str,
+    dataset: str,
+    output: str | None,
+    gap_fraction: float,
+    seed: int,
+    splits: int,
+    as_json: bool,
 ) -> None:
     """Score a model on a dataset's test split (paper Figs. 12 and 13).
+
+    With --splits N the model's architecture is also retrained, with its
+    settings, on N random stratified splits (slow: N trainings), and the
+    mean and standard deviation of their accuracies are reported.
 
     \b
     Example:
@@ -705,6 +722,13 @@ def evaluate(
     from rsolc.fileio import atomic_output
 
     result = run_eval(model, dataset, gap_fraction=gap_fraction, seed=seed)
+    if splits:
+        from rsolc.evaluation import evaluate_splits
+
+        with click.progressbar(length=splits, label="retraining", file=sys.stderr) as bar:
+            result["resplits"] = evaluate_splits(
+                model, dataset, splits, seed=seed, on_split=lambda k, r: bar.update(1)
+            )
     if output is not None:
         with atomic_output(output) as tmp:
             tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
@@ -728,6 +752,12 @@ def evaluate(
         "inactive by peak SNR: "
         + ", ".join(f"{k} {100 * v['accuracy']:.0f} %" for k, v in snr.items() if v["curves"])
     )
+    if splits:
+        rs = result["resplits"]
+        click.echo(
+            f"{splits} random splits: accuracy {100 * rs['accuracy_mean']:.1f} "
+            f"+- {100 * rs['accuracy_std']:.1f} %"
+        )
     if output is not None:
         click.echo(f"wrote {output} and {Path(output).with_suffix('.png')}")
 

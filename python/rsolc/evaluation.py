@@ -68,7 +68,12 @@ def score(
 
 
 def evaluate(
-    model: str | Path, dataset: str | Path, *, gap_fraction: float = 0.2, seed: int = 0
+    model: str | Path,
+    dataset: str | Path,
+    *,
+    gap_fraction: float = 0.2,
+    seed: int = 0,
+    split: NDArray[Any] | None = None,
 ) -> dict[str, Any]:
     """Score a model on the dataset's stored test split, without and with gaps.
 
@@ -80,7 +85,7 @@ def evaluate(
     clf = load_classifier(model)
     data = read_dataset(dataset)
     names = tuple(data["class_names"])
-    test = np.flatnonzero(data["split"] == 1)
+    test = np.flatnonzero((data["split"] if split is None else np.asarray(split)) == 1)
     counts = data["counts"][test].astype(np.float64)
     truth = data["labels"][test].astype(np.int64)
     series = _series(data, clf, test)
@@ -142,3 +147,50 @@ def plot_evaluation(result: dict[str, Any], path: str | Path) -> Path:
         ax.set_title(title)
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def evaluate_splits(
+    model: str | Path, dataset: str | Path, splits: int, *, seed: int = 0, on_split: Any = None
+) -> dict[str, Any]:
+    """Retrain ``model``'s architecture with its settings on ``splits`` random
+    stratified 80/20 splits of the dataset and score each on its own test
+    part: the mean and standard deviation of the accuracies (the paper
+    quotes ±7.5 %)."""
+    import json
+    import tempfile
+
+    from rsolc.classifier import sidecar_path
+    from rsolc.dataset import read_dataset
+    from rsolc.models import Hyper
+    from rsolc.simulate import stratified_split
+    from rsolc.training import export_model, train
+
+    meta = json.loads(sidecar_path(model).read_text(encoding="utf-8"))
+    hyper = Hyper(**meta["hyper"])
+    labels = read_dataset(dataset)["labels"]
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(splits):
+            split = stratified_split(
+                labels, int(generator(seed, k, "resplit").integers(2**31)), 0.2
+            )
+            path = Path(tmp) / f"split{k}.keras"
+            train(dataset, path, arch=meta["arch"], hyper=hyper, seed=seed + k, split=split)
+            export_model(path)
+            runs.append(evaluate(path, dataset, seed=seed, split=split))
+            if on_split is not None:
+                on_split(k + 1, runs[-1])
+    acc = np.array([r["accuracy"] for r in runs])
+    names = runs[0]["class_order"]
+    per_class = {n: np.array([r["per_class"][n] for r in runs], dtype=float) for n in names}
+    return {
+        "splits": splits,
+        "arch": meta["arch"],
+        "accuracy_mean": float(acc.mean()),
+        "accuracy_std": float(acc.std(ddof=1)) if splits > 1 else 0.0,
+        "accuracies": acc.tolist(),
+        "per_class_mean": {n: float(v.mean()) for n, v in per_class.items()},
+        "per_class_std": {
+            n: float(v.std(ddof=1)) if splits > 1 else 0.0 for n, v in per_class.items()
+        },
+    }

@@ -91,6 +91,7 @@ def train(
     seed: int = 0,
     on_epoch: Callable[[int, dict[str, float]], None] | None = None,
     overwrite: bool = False,
+    split: NDArray[Any] | None = None,
 ) -> TrainResult:
     """Train a classifier on a dataset's training split and save it.
 
@@ -107,6 +108,9 @@ def train(
         Keras, the gap augmentation and the validation split are keyed by it.
     on_epoch : callable, optional
         Called after every epoch with (epoch, logs).
+    split : array, optional
+        A train (0) / test (1) split to use instead of the stored one
+        (``evaluate --splits``).
     """
     _quiet_tensorflow()
     out = Path(output)
@@ -122,7 +126,7 @@ def train(
     names = tuple(data["class_names"])
     counts = data["counts"].astype(np.float64)
     labels = data["labels"].astype(np.int64)
-    split = data["split"]
+    split = data["split"] if split is None else np.asarray(split)
     cfg = data["config"]
     pre = Preprocessing(length=counts.shape[1], rate_hz=cfg.rate_hz, channels=ARCH_CHANNELS[arch])
     train_idx = np.flatnonzero(split == 0)

@@ -200,3 +200,15 @@ def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
     for r in rows:
         assert r["class"] in r["probabilities"]
         assert abs(sum(r["probabilities"].values()) - 1.0) < 1e-9
+
+
+def test_evaluate_splits_retrains_and_reports_spread(small: dict[str, Any]) -> None:
+    from rsolc.evaluation import evaluate_splits
+
+    # Two splits, the small model's settings (3 epochs): the machinery, not the score.
+    res = evaluate_splits(small["model"], small["data"], 2, seed=1)
+    assert res["splits"] == 2
+    assert len(res["accuracies"]) == 2
+    assert 0.0 <= res["accuracy_mean"] <= 1.0
+    assert res["accuracy_std"] >= 0.0
+    assert set(res["per_class_mean"]) == {"accelerating", "inactive", "stabilizing", "tumbling"}
