@@ -10,7 +10,6 @@ depend on which.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import shutil
@@ -26,7 +25,7 @@ import numpy as np
 from rsolc._version import __version__
 from rsolc.attitude import CLASS_NAMES
 from rsolc.errors import InputError
-from rsolc.fileio import atomic_output
+from rsolc.fileio import atomic_output, sha256_file
 from rsolc.simulate import SimulationConfig, simulate_block, stratified_split, usable_passes
 
 FORMAT_VERSION = 1
@@ -45,7 +44,7 @@ class JobInputs:
 
     def digest(self) -> dict[str, str]:
         """SHA-256 of each input file."""
-        return {k: _sha256(Path(v)) for k, v in self.__dict__.items()}
+        return {k: sha256_file(Path(v)) for k, v in self.__dict__.items()}
 
 
 def _iso_to_unix(text: str | None, option: str) -> float | None:
@@ -123,14 +122,6 @@ def prepare_job(
     catalog = cached_passes(paths["tle"], site_profile, cache_dir=directory, **kw)
     say(f"{catalog.n_passes} passes ({target})")
     return JobInputs(passes=str(target), **{k: str(v.resolve()) for k, v in paths.items()})
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 # Per-process state for worker processes: inputs loaded once per process.

@@ -141,15 +141,7 @@ def observe(
     if np.any((illum < 0) | (illum > 1)):
         raise InputError("illumination must be in [0, 1]")
 
-    intensity, material_area, projected = _core.reflected_intensity(
-        model.normals,
-        model.areas,
-        model.material_index,
-        model.materials.parameters(),
-        sun,
-        obs,
-        threads,
-    )
+    intensity, material_area, projected = model.reflect(sun, obs, threads)
     chain = _core.expected_signal(
         intensity,
         range_m,

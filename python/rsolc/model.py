@@ -45,6 +45,22 @@ class SatelliteModel:
         """Number of facets."""
         return int(self.areas.shape[0])
 
+    def reflect(
+        self, sun: NDArray[np.float64], observer: NDArray[np.float64], threads: int = 0
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The light-curve kernel (Eq. 9, 12–14) for mesh-frame unit vectors
+        of shape (N, 3) or (P, N, 3): intensity (m^2 sr^-1), the visible-
+        illuminated area per material and the projected area."""
+        return _core.reflected_intensity(
+            self.normals,
+            self.areas,
+            self.material_index,
+            self.materials.parameters(),
+            sun,
+            observer,
+            threads,
+        )
+
     def area_by_material(self) -> dict[str, float]:
         """Total facet area of each material, m^2."""
         sums = np.bincount(

@@ -274,15 +274,7 @@ def simulate_block(
         obs[c] = _core.rotate_to_mesh_frame(d.axis, d.initial, angle, w["observer"])
         for k in geo:
             geo[k][c] = w[k]
-    intensity, material_area, projected = _core.reflected_intensity(
-        model.normals,
-        model.areas,
-        model.material_index,
-        model.materials.parameters(),
-        sun,
-        obs,
-        threads,
-    )
+    intensity, material_area, projected = model.reflect(sun, obs, threads)
     range_m = (geo["range_km"] * 1e3).ravel()
     chain = _core.expected_signal(
         intensity.ravel(),

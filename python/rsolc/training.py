@@ -10,7 +10,6 @@ on the stored test split as the paper's Figs. 12 and 13 do.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import time
@@ -25,7 +24,7 @@ from numpy.typing import NDArray
 from rsolc._version import __version__
 from rsolc.classifier import exported_path, sidecar_path
 from rsolc.errors import InputError
-from rsolc.fileio import atomic_output
+from rsolc.fileio import atomic_output, sha256_file
 from rsolc.models import ARCH_CHANNELS, Hyper, build_model
 from rsolc.preprocess import Preprocessing, prepare, random_gaps
 from rsolc.random import generator
@@ -195,7 +194,7 @@ def train(
             "hyper": hyper.as_dict(),
             "seed": seed,
             "dataset": str(dataset),
-            "dataset_sha256": _sha256(Path(dataset)),
+            "dataset_sha256": sha256_file(Path(dataset)),
             "dataset_config": json.loads(cfg.to_json()),
             "epochs": epochs,
             "best_epoch": best_epoch,
@@ -247,14 +246,6 @@ def export_model(model_path: str | Path) -> Path:
     with atomic_output(target, overwrite=True) as tmp:
         save_exported(export_keras(load_keras(model_path)), tmp)
     return target
-
-
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with path.open("rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 __all__ = ["SNR_BINS", "SNR_LABELS", "TrainResult", "exported_path", "sidecar_path", "train"]
