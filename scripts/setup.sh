@@ -10,7 +10,7 @@ root=$(pwd)
 want_tests=0
 [ "${1:-}" = "--test" ] && want_tests=1
 
-debs=(build-essential cmake ninja-build pkg-config libeigen3-dev libnlopt-cxx-dev
+debs=(build-essential cmake ninja-build pkg-config python3 python3-venv python3-dev libeigen3-dev libnlopt-cxx-dev
       libassimp-dev libgtest-dev)
 missing=()
 for p in "${debs[@]}"; do
