@@ -21,7 +21,25 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-@pytest.mark.parametrize("cmd", [[], ["demo"], ["mesh-info"]])
+@pytest.mark.parametrize(
+    "cmd",
+    [
+        [],
+        ["demo"],
+        ["mesh-info"],
+        ["simulate"],
+        ["fit-brdf"],
+        ["train"],
+        ["evaluate"],
+        ["classify"],
+        ["export-curve"],
+        ["export-model"],
+        ["plot"],
+        ["plot", "brdf"],
+        ["plot", "curve"],
+        ["plot", "dataset"],
+    ],
+)
 def test_every_command_has_help_with_an_example(cmd: list[str]) -> None:
     out = run(*cmd, "--help")
     assert out.returncode == 0
