@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from rsolc import model as model_module
 from rsolc import reference, simulate
 from rsolc.dataset import prepare_job, simulate_dataset
 from rsolc.simulate import SimulationConfig, simulate_block, usable_passes
@@ -100,47 +101,34 @@ def main() -> None:
     state = _load(inputs)
     usable = usable_passes(state["catalog"], cfg.duration_s)
     k = args.reference_curves
-    simulate_block(
-        0,
-        4,
-        cfg,
-        state["catalog"],
-        state["model"],
-        state["telescope"],
-        state["site"],
-        usable=usable,
-        threads=1,
-    )  # warm-up (imports)
-    t0 = time.perf_counter()
-    engine_block = simulate_block(
-        0,
-        k,
-        cfg,
-        state["catalog"],
-        state["model"],
-        state["telescope"],
-        state["site"],
-        usable=usable,
-        threads=1,
-    )
-    t_engine_block = time.perf_counter() - t0
-    saved = simulate._core
-    simulate._core = reference_core()  # type: ignore[assignment]
-    try:
+
+    def block(count: int) -> tuple[dict[str, Any], float]:
         t0 = time.perf_counter()
-        ref_block = simulate_block(
+        result = simulate_block(
             0,
-            k,
+            count,
             cfg,
             state["catalog"],
             state["model"],
             state["telescope"],
             state["site"],
             usable=usable,
+            threads=1,
         )
-        t_ref = time.perf_counter() - t0
+        return result, time.perf_counter() - t0
+
+    block(4)  # warm-up (imports)
+    engine_block, t_engine_block = block(k)
+    # The engine is reached through rsolc.simulate and rsolc.model (the kernel).
+    modules = (simulate, model_module)
+    saved = [m._core for m in modules]
+    for m in modules:
+        m._core = reference_core()  # type: ignore[assignment]
+    try:
+        ref_block, t_ref = block(k)
     finally:
-        simulate._core = saved
+        for m, core in zip(modules, saved, strict=True):
+            m._core = core
     e, r = engine_block["series/electrons"], ref_block["series/electrons"]
     out["reference_curves"] = k
     out["reference_s"] = t_ref

@@ -224,12 +224,17 @@ def _save(model: Any, out: Path, meta: dict[str, Any]) -> None:
 
 def load_keras(model_path: str | Path) -> Any:
     """A trained model, loaded in Keras safe mode (no code in the file runs)."""
-    _quiet_tensorflow()
-    import keras
+    import zipfile
 
     p = Path(model_path)
     if not p.is_file():
         raise InputError("model file not found", path=p)
+    # Checked before TensorFlow is imported, so a wrong file costs no start-up.
+    if p.suffix != ".keras" or not zipfile.is_zipfile(p):
+        raise InputError("not an rsolc model (not a .keras archive)", path=p)
+    _quiet_tensorflow()
+    import keras
+
     try:
         return keras.saving.load_model(p, safe_mode=True, compile=False)
     except Exception as exc:
