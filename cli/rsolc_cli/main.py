@@ -385,6 +385,15 @@ def fit_brdf(
     help="Comma-separated classes to draw.",
 )
 @click.option(
+    "--min-rotation",
+    "min_rotation_deg",
+    default=90.0,
+    show_default=True,
+    type=click.FloatRange(0.0),
+    help="Rotating maneuvers are redrawn until the body turns this far in the "
+    "window, deg (0: the paper's ranges as printed).",
+)
+@click.option(
     "--tle",
     type=click.Path(dir_okay=False),
     default=None,
@@ -460,6 +469,7 @@ def simulate(
     duration_s: float,
     rate_hz: float,
     classes: str,
+    min_rotation_deg: float,
     tle: str | None,
     site: str | None,
     telescope: str | None,
@@ -479,7 +489,8 @@ def simulate(
 
     Each curve: a visible, sunlit pass over a dark site, a 120 s window, a
     random orientation and axis, and one of the four maneuver classes with
-    parameters from the paper's ranges. Interrupted runs resume.
+    parameters from the paper's ranges, redrawn until the body turns at least
+    --min-rotation degrees. Interrupted runs resume.
 
     \b
     Example:
@@ -488,7 +499,7 @@ def simulate(
     """
     from rsolc.dataset import prepare_job, simulate_dataset
     from rsolc.errors import InputError
-    from rsolc.simulate import SimulationConfig
+    from rsolc.simulate import ManeuverRanges, SimulationConfig
 
     if Path(output).exists() and not overwrite:
         raise InputError("output exists; pass --overwrite to replace it", path=output)
@@ -497,6 +508,7 @@ def simulate(
         seed=seed,
         duration_s=duration_s,
         rate_hz=rate_hz,
+        ranges=ManeuverRanges(min_rotation_deg=min_rotation_deg),
         classes=tuple(c.strip() for c in classes.split(",") if c.strip()),
     )
     say = (lambda msg: None) if quiet else (lambda msg: click.echo(msg, err=True))
@@ -600,6 +612,19 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
     type=click.FloatRange(0.01, 0.5),
     help="Share of the training split held out for early stopping.",
 )
+@click.option(
+    "--time-reversal",
+    default=None,
+    type=click.FloatRange(0.0, 1.0),
+    help="Share of training curves played backwards each epoch (accelerating and "
+    "stabilizing swap)  [default: paper 0, rsolc 0.5]",
+)
+@click.option(
+    "--fresh-noise/--stored-noise",
+    default=None,
+    help="Redraw each training curve's sensor noise every epoch from its stored "
+    "expected signal  [default: paper stored, rsolc fresh]",
+)
 @click.option("--overwrite", is_flag=True, help="Replace an existing model.")
 @click.option("--quiet", "-q", is_flag=True, help="No per-epoch progress.")
 def train(
@@ -614,6 +639,8 @@ def train(
     dropout: float,
     activity_l2: float,
     validation_fraction: float,
+    time_reversal: float | None,
+    fresh_noise: bool | None,
     overwrite: bool,
     quiet: bool,
 ) -> None:
@@ -624,11 +651,14 @@ def train(
       rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
       rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
     """
-    from rsolc.models import Hyper
+    from rsolc.models import ARCH_DEFAULTS, Hyper
     from rsolc.training import export_model
     from rsolc.training import train as run_train
 
+    defaults = ARCH_DEFAULTS[arch]
     hyper = Hyper(
+        time_reversal=defaults["time_reversal"] if time_reversal is None else time_reversal,
+        fresh_noise=defaults["fresh_noise"] if fresh_noise is None else fresh_noise,
         learning_rate=learning_rate,
         batch_size=batch_size,
         max_epochs=max_epochs,

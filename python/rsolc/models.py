@@ -36,6 +36,9 @@ class Hyper:
     dropout: float = 0.6
     activity_l2: float = 1e-5
     validation_fraction: float = 0.1  # of the training split, for early stopping
+    # Augmentations (docs/physics.md §11); the paper uses neither.
+    time_reversal: float = 0.0  # share of training curves reversed in time each epoch
+    fresh_noise: bool = False  # redraw the sensor noise of every training curve each epoch
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -105,6 +108,13 @@ def _rsolc(keras: Any, length: int, channels: int, n_classes: int, h: Hyper) -> 
     ]
     return keras.Sequential(stack, name="rsolc_net")
 
+
+#: Hyperparameters whose default depends on the architecture (the paper's
+#: network keeps the paper's training exactly).
+ARCH_DEFAULTS: dict[str, dict[str, Any]] = {
+    "paper": {"time_reversal": 0.0, "fresh_noise": False},
+    "rsolc": {"time_reversal": 0.5, "fresh_noise": True},
+}
 
 #: Input channels of each architecture (rsolc.preprocess.CHANNELS).
 ARCH_CHANNELS = {

@@ -49,6 +49,12 @@ class ManeuverRanges:
     uniform in (0, max] (the paper's ranges with the open lower bounds of
     ERRATA); the constant-rate forms stop after t_stop uniform in
     [t_stop_min, t_stop_max] seconds, alpha = omega0 / t_stop.
+
+    A rotating class's parameters are redrawn until the body turns through at
+    least ``min_rotation_deg`` (max theta - min theta) within the window: a
+    satellite that turns less than a quarter turn shows no face change and
+    cannot be told from an inactive one (docs/physics.md §10). 0 keeps the
+    paper's ranges as printed.
     """
 
     omega0_max_deg_s: float = 30.0
@@ -57,6 +63,11 @@ class ManeuverRanges:
     t_stop_min_s: float = 30.0
     t_stop_max_s: float = 240.0
     damped_fraction: float = 0.5  # share of damped (Eq. 4) among stabilizing / accelerating
+    min_rotation_deg: float = 90.0
+
+
+#: Redraws allowed before min_rotation_deg is declared out of reach of the ranges.
+MAX_REDRAWS = 1000
 
 
 @dataclass(frozen=True)
@@ -84,6 +95,12 @@ class SimulationConfig:
             raise InputError("duration_s and rate_hz must be > 0")
         if not 0.0 < self.test_fraction < 1.0:
             raise InputError("test_fraction must be in (0, 1)")
+        reach = self.ranges.omega0_max_deg_s * self.duration_s
+        if self.ranges.min_rotation_deg > reach:
+            raise InputError(
+                f"min_rotation_deg = {self.ranges.min_rotation_deg:g} is out of reach: at most "
+                f"omega0_max x duration = {reach:g} deg; lower it or lengthen the window"
+            )
 
     @property
     def n_samples(self) -> int:
@@ -98,7 +115,8 @@ class SimulationConfig:
     def from_json(cls, text: str) -> SimulationConfig:
         """Inverse of :meth:`to_json`."""
         d = json.loads(text)
-        d["ranges"] = ManeuverRanges(**d["ranges"])
+        # Datasets written before min_rotation_deg existed had no minimum.
+        d["ranges"] = ManeuverRanges(**{"min_rotation_deg": 0.0, **d["ranges"]})
         d["classes"] = tuple(d.get("classes", CLASS_NAMES))
         return cls(**d)
 
@@ -117,21 +135,52 @@ class CurveDraw:
     tle_epoch_unix: float = float("nan")  # epoch of the TLE set the pass came from
 
 
+def rotation_range_deg(maneuver: Maneuver, cfg: SimulationConfig) -> float:
+    """How far the body turns within the window: max theta - min theta (deg)."""
+    times = np.arange(cfg.n_samples, dtype=np.float64) / cfg.rate_hz
+    _, angle = maneuver.rate_and_angle(times)
+    return float(np.degrees(angle.max() - angle.min()))
+
+
 def draw_maneuver(label: str, rng: np.random.Generator, cfg: SimulationConfig) -> Maneuver:
-    """A maneuver of the given class with parameters drawn from ``cfg.ranges``."""
+    """A maneuver of the given class with parameters drawn from ``cfg.ranges``.
+
+    The form (damped or constant) is drawn once; omega0 and the form's
+    parameters are redrawn until the body turns through ``min_rotation_deg``,
+    so the damped share stays ``damped_fraction``.
+    """
     r = cfg.ranges
     if label == "inactive":
         return Maneuver("inactive", duration_s=cfg.duration_s)
     omega0 = float(rng.uniform(0.0, r.omega0_max_deg_s))
     if label == "tumbling":
-        return Maneuver("tumbling", omega0_deg_s=omega0, duration_s=cfg.duration_s)
-    prefix = "stabilizing" if label == "stabilizing" else "accelerating"
-    if rng.uniform() < r.damped_fraction:
+        form = "tumbling"
+    else:
+        prefix = "stabilizing" if label == "stabilizing" else "accelerating"
+        form = f"{prefix}_damped" if rng.uniform() < r.damped_fraction else f"{prefix}_constant"
+    for _ in range(MAX_REDRAWS):
+        maneuver = _with_parameters(form, omega0, rng, cfg)
+        if r.min_rotation_deg <= 0.0 or rotation_range_deg(maneuver, cfg) >= r.min_rotation_deg:
+            return maneuver
+        omega0 = float(rng.uniform(0.0, r.omega0_max_deg_s))
+    raise InputError(
+        f"no {form} maneuver in {MAX_REDRAWS} draws turns the body through "
+        f"min_rotation_deg = {r.min_rotation_deg:g}; widen the ranges or lower it"
+    )
+
+
+def _with_parameters(
+    form: str, omega0: float, rng: np.random.Generator, cfg: SimulationConfig
+) -> Maneuver:
+    r = cfg.ranges
+    if form == "tumbling":
+        return Maneuver(form, omega0_deg_s=omega0, duration_s=cfg.duration_s)
+    if form.endswith("_damped"):
         # (0, max]: 1 - U[0, 1) never gives 0.
         half_life = r.half_life_max_s * (1.0 - float(rng.uniform()))
         period = r.period_max_s * (1.0 - float(rng.uniform()))
         return Maneuver(
-            f"{prefix}_damped",
+            form,
             omega0_deg_s=omega0,
             half_life_s=half_life,
             period_s=period,
@@ -139,10 +188,7 @@ def draw_maneuver(label: str, rng: np.random.Generator, cfg: SimulationConfig) -
         )
     t_stop = float(rng.uniform(r.t_stop_min_s, r.t_stop_max_s))
     return Maneuver(
-        f"{prefix}_constant",
-        omega0_deg_s=omega0,
-        alpha_deg_s2=omega0 / t_stop,
-        duration_s=cfg.duration_s,
+        form, omega0_deg_s=omega0, alpha_deg_s2=omega0 / t_stop, duration_s=cfg.duration_s
     )
 
 

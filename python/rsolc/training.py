@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rsolc import _core
 from rsolc._version import __version__
 from rsolc.classifier import exported_path, sidecar_path
 from rsolc.errors import InputError
@@ -51,6 +52,30 @@ def _onehot(labels: NDArray[Any], k: int) -> NDArray[np.float32]:
     out = np.zeros((labels.size, k), dtype=np.float32)
     out[np.arange(labels.size), labels.astype(np.int64)] = 1.0
     return out
+
+
+def mirrored_labels(names: tuple[str, ...]) -> NDArray[np.int64]:
+    """The class of each class's curves played backwards: accelerating and
+    stabilizing swap (ERRATA: one is the other reversed in time), inactive and
+    tumbling stay; -1 where the mirror class is not in the dataset."""
+    swap = {"accelerating": "stabilizing", "stabilizing": "accelerating"}
+    return np.array(
+        [names.index(swap.get(n, n)) if swap.get(n, n) in names else -1 for n in names],
+        dtype=np.int64,
+    )
+
+
+def _telescope_of(data: dict[str, Any]) -> Any:
+    """The telescope profile stored in a dataset (for redrawing its noise)."""
+    import tempfile
+
+    from rsolc.profiles import load_telescope
+
+    text = json.loads(data["attrs"]["profiles"])["telescope"]
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp, "telescope.toml")
+        path.write_text(text, encoding="utf-8")
+        return load_telescope(path)
 
 
 def split_validation(
@@ -138,8 +163,19 @@ def train(
     x_val = prepare(counts[val_idx], pre, _series(data, pre, val_idx))
     y_val = _onehot(labels[val_idx], len(names))
 
+    mirror = mirrored_labels(names)
+    if hyper.fresh_noise:
+        if "series/electrons" not in data or "series/variance" not in data:
+            raise InputError(
+                "fresh noise needs the dataset's series/electrons and series/variance",
+                path=dataset,
+            )
+        telescope = _telescope_of(data)
+
     class Batches(keras.utils.PyDataset):  # type: ignore[misc]
-        """Training batches with fresh random gaps on half of the curves each epoch."""
+        """Training batches, each epoch with fresh random gaps on half of the
+        curves and, where the hyperparameters ask, fresh sensor noise and
+        curves reversed in time."""
 
         def __init__(self) -> None:
             super().__init__()
@@ -150,12 +186,35 @@ def train(
 
         def __getitem__(self, i: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
             idx = np.sort(self.order[i * hyper.batch_size : (i + 1) * hyper.batch_size])
-            c = counts[idx]
+            if hyper.fresh_noise:
+                # The stored expected signal and variance through the engine's
+                # noise and digitisation again, under a new key (§6).
+                _, fresh = _core.digital_counts(
+                    data["series/electrons"][idx].astype(np.float64),
+                    data["series/variance"][idx].astype(np.float64),
+                    int(rng.integers(2**62)),
+                    0,
+                    telescope.full_well_e,
+                    telescope.adc_bits,
+                    1,
+                )
+                c = fresh.astype(np.float64)
+            else:
+                c = counts[idx]
             gapped = rng.uniform(size=idx.size) < 0.5
             if gapped.any():
                 c = c.copy()
                 c[gapped] = random_gaps(c[gapped], rng, pre.gap_fraction_train)
-            return prepare(c, pre, _series(data, pre, idx)), _onehot(labels[idx], len(names))
+            series = _series(data, pre, idx)
+            y = labels[idx].copy()
+            if hyper.time_reversal > 0.0:
+                rev = (rng.uniform(size=idx.size) < hyper.time_reversal) & (mirror[y] >= 0)
+                c = c.copy()
+                c[rev] = c[rev, ::-1]
+                for v in series.values():
+                    v[rev] = v[rev, ::-1]
+                y[rev] = mirror[y[rev]]
+            return prepare(c, pre, series), _onehot(y, len(names))
 
         def on_epoch_end(self) -> None:
             self.order = rng.permutation(fit_idx)

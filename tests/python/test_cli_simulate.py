@@ -281,6 +281,10 @@ BAD = {
     "latitude above 90": (lambda t: ["--site", bad_site(t, "95.0")], r"latitude"),
     "latitude below -90": (lambda t: ["--site", bad_site(t, "-90.5")], r"latitude"),
     "bad start time": (lambda t: ["--start", "yesterday"], r"--start 'yesterday'"),
+    "rotation out of reach": (
+        lambda t: ["--min-rotation", "5000"],
+        r"min_rotation_deg = 5000 is out of reach: at most .* = 3600 deg",
+    ),
 }
 
 

@@ -212,3 +212,52 @@ def test_evaluate_splits_retrains_and_reports_spread(small: dict[str, Any]) -> N
     assert 0.0 <= res["accuracy_mean"] <= 1.0
     assert res["accuracy_std"] >= 0.0
     assert set(res["per_class_mean"]) == {"accelerating", "inactive", "stabilizing", "tumbling"}
+
+
+def test_mirrored_labels_swap_accelerating_and_stabilizing() -> None:
+    from rsolc.training import mirrored_labels
+
+    names = ("accelerating", "inactive", "stabilizing", "tumbling")
+    assert mirrored_labels(names).tolist() == [2, 1, 0, 3]
+    # Without its mirror class a curve is never reversed (-1).
+    assert mirrored_labels(("inactive", "stabilizing")).tolist() == [0, -1]
+
+
+def test_fresh_noise_redraws_the_stored_noise_model(small: dict[str, Any]) -> None:
+    from rsolc import _core
+    from rsolc.training import _telescope_of
+
+    data = read_dataset(small["data"])
+    tel = _telescope_of(data)
+    mean = data["series/electrons"].astype(np.float64)
+    var = data["series/variance"].astype(np.float64)
+    stored = data["counts"].astype(np.float64)
+    _, a = _core.digital_counts(mean, var, 12345, 0, tel.full_well_e, tel.adc_bits, 1)
+    _, b = _core.digital_counts(mean, var, 12345, 0, tel.full_well_e, tel.adc_bits, 1)
+    _, c = _core.digital_counts(mean, var, 54321, 0, tel.full_well_e, tel.adc_bits, 1)
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    assert not np.array_equal(a, stored)
+    # Same expected signal, same noise model: per-curve means of fresh minus
+    # stored are zero within five standard errors (+1 count for rounding).
+    diff = a.astype(np.float64) - stored
+    stderr = diff.std(axis=1) / np.sqrt(diff.shape[1])
+    assert np.all(np.abs(diff.mean(axis=1)) < 5.0 * stderr + 1.0)
+
+
+def test_augmented_training_is_repeatable(small: dict[str, Any], tmp_path: Path) -> None:
+    hyper = Hyper(max_epochs=2, patience=2, batch_size=16, time_reversal=0.5, fresh_noise=True)
+    runs = [
+        train(small["data"], tmp_path / f"r{i}.keras", arch="rsolc", seed=4, hyper=hyper)
+        for i in range(2)
+    ]
+    assert runs[0].history == runs[1].history
+    meta = json.loads(sidecar_path(tmp_path / "r0.keras").read_text(encoding="utf-8"))
+    assert meta["hyper"]["time_reversal"] == 0.5 and meta["hyper"]["fresh_noise"] is True
+    other = train(
+        small["data"],
+        tmp_path / "r2.keras",
+        arch="rsolc",
+        seed=4,
+        hyper=Hyper(max_epochs=2, patience=2, batch_size=16),
+    )
+    assert other.history != runs[0].history

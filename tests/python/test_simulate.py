@@ -159,7 +159,8 @@ def test_config_rejects_bad_values(kw: dict[str, Any], needle: str) -> None:
 
 
 def test_maneuver_draws_stay_in_the_paper_ranges() -> None:
-    cfg = SimulationConfig(n_curves=1)
+    # The paper's ranges as printed: no minimum rotation (that is tested below).
+    cfg = SimulationConfig(n_curves=1, ranges=ManeuverRanges(min_rotation_deg=0.0))
     draws = {
         label: [draw_maneuver(label, generator(3, i, "curve"), cfg) for i in range(2000)]
         for label in CLASS_NAMES
@@ -191,6 +192,55 @@ def test_maneuver_draws_stay_in_the_paper_ranges() -> None:
         assert t_stop.min() >= 30.0 - 1e-9 and t_stop.max() <= 240.0 + 1e-9
         assert t_stop.min() < 40.0 and t_stop.max() > 230.0
         assert all(m.half_life_s == m.period_s == 0.0 for m in const)
+
+
+def test_rotating_draws_turn_at_least_the_minimum() -> None:
+    cfg = SimulationConfig(n_curves=1)
+    assert cfg.ranges.min_rotation_deg == 90.0
+    literal = SimulationConfig(n_curves=1, ranges=ManeuverRanges(min_rotation_deg=0.0))
+    for label in ("tumbling", "stabilizing", "accelerating"):
+        ms = [draw_maneuver(label, generator(5, i, "curve"), cfg) for i in range(600)]
+        turns = np.array([simulate.rotation_range_deg(m, cfg) for m in ms])
+        assert turns.min() >= 90.0
+        # The form is drawn before the redraws, so the damped share stays one half.
+        if label != "tumbling":
+            assert 0.42 < np.mean([m.kind.endswith("_damped") for m in ms]) < 0.58
+        # Without the minimum, the same keys give the small turns the paper's
+        # ranges allow (most of them oscillating forms with a short period).
+        raw = [draw_maneuver(label, generator(5, i, "curve"), literal) for i in range(600)]
+        small = np.array([simulate.rotation_range_deg(m, literal) for m in raw]) < 90.0
+        assert small.any()
+        # A draw that already turns far enough is kept unchanged.
+        for m, r, s in zip(ms, raw, small, strict=True):
+            if not s:
+                assert m == r
+
+
+def test_unreachable_minimum_rotation_is_a_one_line_error() -> None:
+    # Beyond omega0_max x duration: refused before any work.
+    with pytest.raises(InputError, match="min_rotation_deg = 90 is out of reach"):
+        SimulationConfig(
+            n_curves=1, ranges=ManeuverRanges(omega0_max_deg_s=0.5, min_rotation_deg=90.0)
+        )
+    # Within reach of tumbling but not of the damped form: refused at the draw.
+    cfg = SimulationConfig(
+        n_curves=1,
+        ranges=ManeuverRanges(omega0_max_deg_s=1.0, period_max_s=1.0, min_rotation_deg=100.0),
+    )
+    assert (
+        simulate.rotation_range_deg(draw_maneuver("tumbling", generator(0, 0, "curve"), cfg), cfg)
+        >= 100.0
+    )
+    with pytest.raises(InputError, match="min_rotation_deg = 100"):
+        for i in range(50):
+            draw_maneuver("stabilizing", generator(0, i, "curve"), cfg)
+    assert draw_maneuver("inactive", generator(0, 0, "curve"), cfg).kind == "inactive"
+
+
+def test_configs_written_before_the_minimum_had_none() -> None:
+    d = json.loads(SimulationConfig(n_curves=2).to_json())
+    del d["ranges"]["min_rotation_deg"]
+    assert SimulationConfig.from_json(json.dumps(d)).ranges.min_rotation_deg == 0.0
 
 
 def test_orientation_and_axis_draws_are_uniform() -> None:
