@@ -651,14 +651,15 @@ def train(
       rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
       rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
     """
-    from rsolc.models import ARCH_DEFAULTS, Hyper
+    import dataclasses
+
+    from rsolc.models import default_hyper
     from rsolc.training import export_model
     from rsolc.training import train as run_train
 
-    defaults = ARCH_DEFAULTS[arch]
-    hyper = Hyper(
-        time_reversal=defaults["time_reversal"] if time_reversal is None else time_reversal,
-        fresh_noise=defaults["fresh_noise"] if fresh_noise is None else fresh_noise,
+    base = default_hyper(arch)
+    hyper = dataclasses.replace(
+        base,
         learning_rate=learning_rate,
         batch_size=batch_size,
         max_epochs=max_epochs,
@@ -666,6 +667,8 @@ def train(
         dropout=dropout,
         activity_l2=activity_l2,
         validation_fraction=validation_fraction,
+        time_reversal=base.time_reversal if time_reversal is None else time_reversal,
+        fresh_noise=base.fresh_noise if fresh_noise is None else fresh_noise,
     )
 
     def report(epoch: int, logs: dict[str, float]) -> None:

@@ -116,6 +116,12 @@ ARCH_DEFAULTS: dict[str, dict[str, Any]] = {
     "rsolc": {"time_reversal": 0.5, "fresh_noise": True},
 }
 
+
+def default_hyper(arch: str) -> Hyper:
+    """The hyperparameters ``rsolc train --arch ARCH`` uses by default."""
+    return Hyper(**ARCH_DEFAULTS.get(arch, {}))
+
+
 #: Input channels of each architecture (rsolc.preprocess.CHANNELS).
 ARCH_CHANNELS = {
     "paper": ("counts",),

@@ -26,7 +26,7 @@ from rsolc._version import __version__
 from rsolc.classifier import exported_path, sidecar_path
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output, sha256_file
-from rsolc.models import ARCH_CHANNELS, Hyper, build_model
+from rsolc.models import ARCH_CHANNELS, Hyper, build_model, default_hyper
 from rsolc.preprocess import Preprocessing, prepare, random_gaps
 from rsolc.random import generator
 
@@ -111,7 +111,7 @@ def train(
     output: str | Path,
     *,
     arch: str = "paper",
-    hyper: Hyper = Hyper(),  # noqa: B008 - frozen dataclass
+    hyper: Hyper | None = None,
     seed: int = 0,
     on_epoch: Callable[[int, dict[str, float]], None] | None = None,
     overwrite: bool = False,
@@ -127,7 +127,8 @@ def train(
         The model file (``.keras``); ``.keras.json`` and ``.keras.npz``
         are written beside it.
     arch : {"paper", "rsolc"}
-    hyper : Hyper
+    hyper : Hyper, optional
+        Default: the architecture's (``rsolc.models.default_hyper``).
     seed : int
         Keras, the gap augmentation and the validation split are keyed by it.
     on_epoch : callable, optional
@@ -146,6 +147,7 @@ def train(
         raise InputError(f"unknown --arch {arch!r}; expected one of {', '.join(ARCH_CHANNELS)}")
     from rsolc.dataset import read_dataset
 
+    hp = default_hyper(arch) if hyper is None else hyper
     data = read_dataset(dataset)
     names = tuple(data["class_names"])
     counts = data["counts"].astype(np.float64)
@@ -154,17 +156,17 @@ def train(
     cfg = data["config"]
     pre = Preprocessing(length=counts.shape[1], rate_hz=cfg.rate_hz, channels=ARCH_CHANNELS[arch])
     train_idx = np.flatnonzero(split == 0)
-    fit_idx, val_idx = split_validation(labels, train_idx, hyper.validation_fraction, seed)
+    fit_idx, val_idx = split_validation(labels, train_idx, hp.validation_fraction, seed)
     import keras
 
     keras.utils.set_random_seed(seed)
-    model = build_model(arch, pre.length, len(pre.channels), len(names), hyper)
+    model = build_model(arch, pre.length, len(pre.channels), len(names), hp)
     rng = generator(seed, 0, "gaps")
     x_val = prepare(counts[val_idx], pre, _series(data, pre, val_idx))
     y_val = _onehot(labels[val_idx], len(names))
 
     mirror = mirrored_labels(names)
-    if hyper.fresh_noise:
+    if hp.fresh_noise:
         if "series/electrons" not in data or "series/variance" not in data:
             raise InputError(
                 "fresh noise needs the dataset's series/electrons and series/variance",
@@ -182,11 +184,11 @@ def train(
             self.order = fit_idx.copy()
 
         def __len__(self) -> int:
-            return int(np.ceil(self.order.size / hyper.batch_size))
+            return int(np.ceil(self.order.size / hp.batch_size))
 
         def __getitem__(self, i: int) -> tuple[NDArray[np.float32], NDArray[np.float32]]:
-            idx = np.sort(self.order[i * hyper.batch_size : (i + 1) * hyper.batch_size])
-            if hyper.fresh_noise:
+            idx = np.sort(self.order[i * hp.batch_size : (i + 1) * hp.batch_size])
+            if hp.fresh_noise:
                 # The stored expected signal and variance through the engine's
                 # noise and digitisation again, under a new key (§6).
                 _, fresh = _core.digital_counts(
@@ -207,8 +209,8 @@ def train(
                 c[gapped] = random_gaps(c[gapped], rng, pre.gap_fraction_train)
             series = _series(data, pre, idx)
             y = labels[idx].copy()
-            if hyper.time_reversal > 0.0:
-                rev = (rng.uniform(size=idx.size) < hyper.time_reversal) & (mirror[y] >= 0)
+            if hp.time_reversal > 0.0:
+                rev = (rng.uniform(size=idx.size) < hp.time_reversal) & (mirror[y] >= 0)
                 c = c.copy()
                 c[rev] = c[rev, ::-1]
                 for v in series.values():
@@ -225,13 +227,13 @@ def train(
                 on_epoch(epoch + 1, dict(logs or {}))
 
     stop = keras.callbacks.EarlyStopping(
-        monitor="val_loss", patience=hyper.patience, restore_best_weights=True
+        monitor="val_loss", patience=hp.patience, restore_best_weights=True
     )
     t0 = time.perf_counter()
     history = model.fit(
         Batches(),
         validation_data=(x_val, y_val),
-        epochs=hyper.max_epochs,
+        epochs=hp.max_epochs,
         callbacks=[stop, Report()],
         verbose=0,
         shuffle=False,
@@ -250,7 +252,7 @@ def train(
             "arch": arch,
             "class_names": list(names),
             "preprocessing": pre.as_dict(),
-            "hyper": hyper.as_dict(),
+            "hyper": hp.as_dict(),
             "seed": seed,
             "dataset": str(dataset),
             "dataset_sha256": sha256_file(Path(dataset)),

@@ -261,3 +261,13 @@ def test_augmented_training_is_repeatable(small: dict[str, Any], tmp_path: Path)
         hyper=Hyper(max_epochs=2, patience=2, batch_size=16),
     )
     assert other.history != runs[0].history
+
+
+def test_default_hyperparameters_per_architecture() -> None:
+    from rsolc.models import default_hyper
+
+    paper, ours = default_hyper("paper"), default_hyper("rsolc")
+    # The paper's network trains exactly as Sect. 6.3.1: no augmentation.
+    assert (paper.time_reversal, paper.fresh_noise) == (0.0, False)
+    assert (ours.time_reversal, ours.fresh_noise) == (0.5, True)
+    assert paper.patience == ours.patience == 45 and paper.batch_size == 32
