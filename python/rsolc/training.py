@@ -157,6 +157,15 @@ def train(
     pre = Preprocessing(length=counts.shape[1], rate_hz=cfg.rate_hz, channels=ARCH_CHANNELS[arch])
     train_idx = np.flatnonzero(split == 0)
     fit_idx, val_idx = split_validation(labels, train_idx, hp.validation_fraction, seed)
+    mirror = mirrored_labels(names)
+    if hp.fresh_noise:
+        # Checked before TensorFlow is imported, so the error is one clean line.
+        if "series/electrons" not in data or "series/variance" not in data:
+            raise InputError(
+                "fresh noise needs the dataset's series/electrons and series/variance",
+                path=dataset,
+            )
+        telescope = _telescope_of(data)
     import keras
 
     keras.utils.set_random_seed(seed)
@@ -164,15 +173,6 @@ def train(
     rng = generator(seed, 0, "gaps")
     x_val = prepare(counts[val_idx], pre, _series(data, pre, val_idx))
     y_val = _onehot(labels[val_idx], len(names))
-
-    mirror = mirrored_labels(names)
-    if hp.fresh_noise:
-        if "series/electrons" not in data or "series/variance" not in data:
-            raise InputError(
-                "fresh noise needs the dataset's series/electrons and series/variance",
-                path=dataset,
-            )
-        telescope = _telescope_of(data)
 
     class Batches(keras.utils.PyDataset):  # type: ignore[misc]
         """Training batches, each epoch with fresh random gaps on half of the

@@ -271,3 +271,22 @@ def test_default_hyperparameters_per_architecture() -> None:
     assert (paper.time_reversal, paper.fresh_noise) == (0.0, False)
     assert (ours.time_reversal, ours.fresh_noise) == (0.5, True)
     assert paper.patience == ours.patience == 45 and paper.batch_size == 32
+
+
+def test_fresh_noise_without_stored_series_is_one_line_exit_2(
+    small: dict[str, Any], tmp_path: Path
+) -> None:
+    import shutil
+
+    import h5py
+
+    data = tmp_path / "noseries.h5"
+    shutil.copy(small["data"], data)
+    with h5py.File(data, "a") as f:
+        del f["series/electrons"]
+    out = tmp_path / "m.keras"
+    res = run("train", str(data), "--arch", "rsolc", "-o", str(out), "-q")
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "fresh noise needs" in lines[0], res.stderr
+    assert not list(tmp_path.glob("m.keras*"))
