@@ -590,14 +590,19 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
 )
 @click.option(
     "--patience",
-    default=45,
-    show_default=True,
+    default=None,
     type=click.IntRange(1),
-    help="Early-stopping patience on the validation loss (paper: 45).",
+    help="Early-stopping patience on the validation loss, epochs  [default: paper 45, rsolc 20]",
 )
 @click.option("--batch-size", default=32, show_default=True, type=click.IntRange(1))
 @click.option("--learning-rate", default=1e-3, show_default=True, type=click.FloatRange(min=0))
-@click.option("--dropout", default=0.6, show_default=True, type=click.FloatRange(0, 0.95))
+@click.option(
+    "--dropout",
+    default=0.6,
+    show_default=True,
+    type=click.FloatRange(0, 0.95),
+    help="Dropout of the two dense layers (paper arch; the rsolc head uses 0.3).",
+)
 @click.option(
     "--activity-l2",
     default=1e-5,
@@ -625,6 +630,13 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
     help="Redraw each training curve's sensor noise every epoch from its stored "
     "expected signal  [default: paper stored, rsolc fresh]",
 )
+@click.option(
+    "--lr-patience",
+    default=None,
+    type=click.IntRange(0),
+    help="Halve the learning rate after this many epochs without a better "
+    "validation loss (0: constant)  [default: paper 0, rsolc 6]",
+)
 @click.option("--overwrite", is_flag=True, help="Replace an existing model.")
 @click.option("--quiet", "-q", is_flag=True, help="No per-epoch progress.")
 def train(
@@ -633,7 +645,7 @@ def train(
     output: str,
     seed: int,
     max_epochs: int,
-    patience: int,
+    patience: int | None,
     batch_size: int,
     learning_rate: float,
     dropout: float,
@@ -641,6 +653,7 @@ def train(
     validation_fraction: float,
     time_reversal: float | None,
     fresh_noise: bool | None,
+    lr_patience: int | None,
     overwrite: bool,
     quiet: bool,
 ) -> None:
@@ -663,12 +676,13 @@ def train(
         learning_rate=learning_rate,
         batch_size=batch_size,
         max_epochs=max_epochs,
-        patience=patience,
+        patience=base.patience if patience is None else patience,
         dropout=dropout,
         activity_l2=activity_l2,
         validation_fraction=validation_fraction,
         time_reversal=base.time_reversal if time_reversal is None else time_reversal,
         fresh_noise=base.fresh_noise if fresh_noise is None else fresh_noise,
+        lr_patience=base.lr_patience if lr_patience is None else lr_patience,
     )
 
     def report(epoch: int, logs: dict[str, float]) -> None:

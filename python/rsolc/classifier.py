@@ -5,7 +5,9 @@ A model is a ``.keras`` file with two files beside it: ``.keras.json``
 an rsolc model) and ``.keras.npz`` (the exported weights). Prediction runs
 the C++ forward pass from the exported weights, so TensorFlow is needed
 only to train; the ``.keras`` file itself is only ever opened in Keras safe
-mode.
+mode. A model trained with time reversal predicts each curve twice, forward
+and backwards (accelerating and stabilizing swapped), and averages the two
+(docs/physics.md §11).
 """
 
 from __future__ import annotations
@@ -36,6 +38,17 @@ def exported_path(model_path: str | Path) -> Path:
     return p.with_name(p.name + ".npz")
 
 
+def mirrored_labels(names: tuple[str, ...]) -> NDArray[np.int64]:
+    """The class of each class's curves played backwards: accelerating and
+    stabilizing swap (ERRATA: one is the other reversed in time), inactive and
+    tumbling stay; -1 where the mirror class is not in the dataset."""
+    swap = {"accelerating": "stabilizing", "stabilizing": "accelerating"}
+    return np.array(
+        [names.index(swap.get(n, n)) if swap.get(n, n) in names else -1 for n in names],
+        dtype=np.int64,
+    )
+
+
 @dataclass
 class Classifier:
     """A trained model ready to predict."""
@@ -46,11 +59,30 @@ class Classifier:
     class_names: tuple[str, ...]
     _net: Any
 
-    def probabilities(self, x: NDArray[np.float32], threads: int = 0) -> F64:
-        """Class probabilities (N, K) for prepared inputs (N, length, C)."""
+    @property
+    def time_symmetric(self) -> bool:
+        """Whether predictions average the curve and its time reversal: the
+        model was trained on reversed curves and every class has its mirror."""
+        reversal = float(self.meta.get("hyper", {}).get("time_reversal", 0.0))
+        return reversal > 0.0 and bool(np.all(mirrored_labels(self.class_names) >= 0))
+
+    def forward(self, x: NDArray[np.floating[Any]], threads: int = 0) -> F64:
+        """The network's own output (N, K) for prepared inputs (N, length, C)."""
         return np.asarray(
             self._net.predict(np.ascontiguousarray(x, dtype=np.float64), threads=threads)
         )
+
+    def probabilities(self, x: NDArray[np.floating[Any]], threads: int = 0) -> F64:
+        """Class probabilities (N, K) for prepared inputs (N, length, C).
+
+        For a time-symmetric model, the mean of the network on the curve and,
+        with accelerating and stabilizing swapped, on the curve played
+        backwards (all channels reversed, as in training)."""
+        p = self.forward(x, threads)
+        if self.time_symmetric:
+            back = self.forward(np.asarray(x)[:, ::-1, :], threads)
+            p = 0.5 * (p + back[:, mirrored_labels(self.class_names)])
+        return p
 
     def required_columns(self) -> tuple[str, ...]:
         """Per-sample columns a recording must have besides time and counts."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -9,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.classifier import Classifier, load_classifier
+from rsolc.errors import InputError
 from rsolc.preprocess import prepare, random_gaps
 from rsolc.random import generator
 
@@ -84,6 +86,7 @@ def evaluate(
 
     clf = load_classifier(model)
     data = read_dataset(dataset)
+    _check_independent(clf.meta, data, dataset)
     names = tuple(data["class_names"])
     test = np.flatnonzero((data["split"] if split is None else np.asarray(split)) == 1)
     counts = data["counts"][test].astype(np.float64)
@@ -103,7 +106,31 @@ def evaluate(
     result["model"] = str(model)
     result["arch"] = clf.meta.get("arch")
     result["dataset"] = str(dataset)
+    result["training_dataset"] = {
+        "file": clf.meta.get("dataset"),
+        "sha256": clf.meta.get("dataset_sha256"),
+        "seed": (clf.meta.get("dataset_config") or {}).get("seed"),
+    }
     return result
+
+
+def _check_independent(meta: dict[str, Any], data: dict[str, Any], dataset: str | Path) -> None:
+    """Refuse a test split that may hold the model's training curves.
+
+    Curve i of a dataset is drawn from the key (seed, i): two datasets drawn
+    with the same seed share their first curves, but split them differently
+    unless every setting is the same (then they are the same dataset). A model
+    trained on one may be scored on the other only if the seeds differ."""
+
+    trained = meta.get("dataset_config")
+    this = json.loads(data["config"].to_json())
+    if isinstance(trained, dict) and trained != this and trained.get("seed") == this["seed"]:
+        raise InputError(
+            f"the model was trained on another dataset drawn with the same seed "
+            f"({this['seed']}), so this test split may hold its training curves; "
+            "score it on its own dataset or on one drawn with another --seed",
+            path=dataset,
+        )
 
 
 def plot_evaluation(result: dict[str, Any], path: str | Path) -> Path:
@@ -156,7 +183,6 @@ def evaluate_splits(
     stratified 80/20 splits of the dataset and score each on its own test
     part: the mean and standard deviation of the accuracies (the paper
     quotes ±7.5 %)."""
-    import json
     import tempfile
 
     from rsolc.classifier import sidecar_path

@@ -11,9 +11,11 @@ nor the learning rate: L2 activity regularisation 1e-5 and Adam at 1e-3
 ``rsolc``: a deeper residual-free CNN over the counts, a gap mask and the
 geometry channels every real recording with a known TLE and site has
 (elevation, range, phase angle, SNR) — the paper's conclusion proposes
-exactly these. Five blocks of a same-padded, dilated convolution with
-batch normalisation, ReLU and max-pooling by 2 (the receptive field grows
-to tens of seconds), then global average pooling and a small dense head.
+exactly these. Six blocks of a same-padded, dilated convolution with
+batch normalisation, ReLU and max-pooling by 2 (the last block's receptive
+field, about 150 s, spans the whole window, so a feature can compare how
+fast the curve varies early with how fast it varies late), then global
+average pooling and a small dense head.
 """
 
 from __future__ import annotations
@@ -39,6 +41,10 @@ class Hyper:
     # Augmentations (docs/physics.md §11); the paper uses neither.
     time_reversal: float = 0.0  # share of training curves reversed in time each epoch
     fresh_noise: bool = False  # redraw the sensor noise of every training curve each epoch
+    # Learning-rate schedule: halve the rate after this many epochs without a
+    # better validation loss (0: constant rate, as the paper).
+    lr_patience: int = 0
+    lr_factor: float = 0.5
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -91,8 +97,15 @@ def _rsolc(keras: Any, length: int, channels: int, n_classes: int, h: Hyper) -> 
     layers = keras.layers
     stack: list[Any] = [keras.Input(shape=(length, channels))]
     # (filters, dilation) per block; each block halves the length, so the
-    # last blocks see tens of seconds of the 10 Hz curve.
-    blocks: Sequence[tuple[int, int]] = ((16, 1), (32, 2), (48, 2), (64, 4), (64, 4))
+    # last block sees the whole 120 s of the 10 Hz curve.
+    blocks: Sequence[tuple[int, int]] = (
+        (24, 1),
+        (48, 2),
+        (64, 2),
+        (96, 4),
+        (96, 4),
+        (128, 4),
+    )
     for filters, dilation in blocks:
         stack += [
             layers.Conv1D(filters, 7, padding="same", dilation_rate=dilation, use_bias=False),
@@ -112,8 +125,8 @@ def _rsolc(keras: Any, length: int, channels: int, n_classes: int, h: Hyper) -> 
 #: Hyperparameters whose default depends on the architecture (the paper's
 #: network keeps the paper's training exactly).
 ARCH_DEFAULTS: dict[str, dict[str, Any]] = {
-    "paper": {"time_reversal": 0.0, "fresh_noise": False},
-    "rsolc": {"time_reversal": 0.5, "fresh_noise": True},
+    "paper": {"time_reversal": 0.0, "fresh_noise": False, "lr_patience": 0, "patience": 45},
+    "rsolc": {"time_reversal": 0.5, "fresh_noise": True, "lr_patience": 6, "patience": 20},
 }
 
 

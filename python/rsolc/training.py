@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from rsolc import _core
 from rsolc._version import __version__
-from rsolc.classifier import exported_path, sidecar_path
+from rsolc.classifier import exported_path, mirrored_labels, sidecar_path
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output, sha256_file
 from rsolc.models import ARCH_CHANNELS, Hyper, build_model, default_hyper
@@ -52,17 +52,6 @@ def _onehot(labels: NDArray[Any], k: int) -> NDArray[np.float32]:
     out = np.zeros((labels.size, k), dtype=np.float32)
     out[np.arange(labels.size), labels.astype(np.int64)] = 1.0
     return out
-
-
-def mirrored_labels(names: tuple[str, ...]) -> NDArray[np.int64]:
-    """The class of each class's curves played backwards: accelerating and
-    stabilizing swap (ERRATA: one is the other reversed in time), inactive and
-    tumbling stay; -1 where the mirror class is not in the dataset."""
-    swap = {"accelerating": "stabilizing", "stabilizing": "accelerating"}
-    return np.array(
-        [names.index(swap.get(n, n)) if swap.get(n, n) in names else -1 for n in names],
-        dtype=np.int64,
-    )
 
 
 def _telescope_of(data: dict[str, Any]) -> Any:
@@ -229,12 +218,23 @@ def train(
     stop = keras.callbacks.EarlyStopping(
         monitor="val_loss", patience=hp.patience, restore_best_weights=True
     )
+    callbacks = [stop, Report()]
+    if hp.lr_patience > 0:
+        callbacks.insert(
+            0,
+            keras.callbacks.ReduceLROnPlateau(
+                monitor="val_loss",
+                factor=hp.lr_factor,
+                patience=hp.lr_patience,
+                min_lr=hp.learning_rate / 64,
+            ),
+        )
     t0 = time.perf_counter()
     history = model.fit(
         Batches(),
         validation_data=(x_val, y_val),
         epochs=hp.max_epochs,
-        callbacks=[stop, Report()],
+        callbacks=callbacks,
         verbose=0,
         shuffle=False,
     )

@@ -214,8 +214,30 @@ def test_evaluate_splits_retrains_and_reports_spread(small: dict[str, Any]) -> N
     assert set(res["per_class_mean"]) == {"accelerating", "inactive", "stabilizing", "tumbling"}
 
 
+def test_evaluate_refuses_a_test_split_that_may_hold_training_curves(
+    small: dict[str, Any], tmp_path: Path
+) -> None:
+    from rsolc.evaluation import evaluate
+
+    # Same seed as the model's dataset, fewer curves: its first curves are the
+    # model's, split differently.
+    job = prepare_job(
+        start="2015-09-01T00:00:00Z",
+        end="2015-12-01T00:00:00Z",
+        cache_dir=str(small["root"] / "cache"),
+    )
+    overlap = tmp_path / "overlap.h5"
+    simulate_dataset(SimulationConfig(n_curves=40, seed=5), job, overlap, shard_size=40)
+    with pytest.raises(InputError, match="same seed"):
+        evaluate(small["model"], overlap)
+    other = tmp_path / "other.h5"
+    simulate_dataset(SimulationConfig(n_curves=40, seed=6), job, other, shard_size=40)
+    res = evaluate(small["model"], other)
+    assert res["training_dataset"]["seed"] == 5 and res["curves"] == 8
+
+
 def test_mirrored_labels_swap_accelerating_and_stabilizing() -> None:
-    from rsolc.training import mirrored_labels
+    from rsolc.classifier import mirrored_labels
 
     names = ("accelerating", "inactive", "stabilizing", "tumbling")
     assert mirrored_labels(names).tolist() == [2, 1, 0, 3]
@@ -263,6 +285,50 @@ def test_augmented_training_is_repeatable(small: dict[str, Any], tmp_path: Path)
     assert other.history != runs[0].history
 
 
+def test_time_symmetric_model_averages_a_curve_and_its_reversal(
+    small: dict[str, Any], tmp_path: Path
+) -> None:
+    from rsolc.classifier import mirrored_labels
+    from rsolc.evaluation import _series
+
+    model = tmp_path / "sym.keras"
+    hyper = Hyper(max_epochs=2, patience=2, batch_size=16, time_reversal=0.5, lr_patience=1)
+    train(small["data"], model, arch="rsolc", seed=6, hyper=hyper)
+    export_model(model)
+    clf = load_classifier(model)
+    assert clf.time_symmetric and not load_classifier(small["model"]).time_symmetric
+    data = read_dataset(small["data"])
+    idx = np.arange(12)
+    x = prepare(data["counts"][idx].astype(np.float64), clf.preprocessing, _series(data, clf, idx))
+    # The network itself still matches Keras to 1e-5.
+    keras_p = np.asarray(load_keras(model)(x, training=False))
+    np.testing.assert_allclose(clf.forward(x), keras_p, atol=1e-5, rtol=0)
+    mirror = mirrored_labels(clf.class_names)
+    p = clf.probabilities(x)
+    back = clf.forward(x[:, ::-1, :])[:, mirror]
+    np.testing.assert_allclose(p, 0.5 * (clf.forward(x) + back), atol=1e-12)
+    # Invariant: a curve played backwards gets its mirror's probabilities.
+    np.testing.assert_allclose(clf.probabilities(x[:, ::-1, :]), p[:, mirror], atol=1e-12)
+    assert not np.allclose(clf.forward(x), back, atol=1e-6)  # the two directions differ
+
+
+def test_learning_rate_schedule_only_halves(small: dict[str, Any], tmp_path: Path) -> None:
+    hyper = Hyper(max_epochs=5, patience=5, batch_size=16, learning_rate=3e-3, lr_patience=1)
+    res = train(small["data"], tmp_path / "lr.keras", arch="rsolc", seed=2, hyper=hyper)
+    rates = np.array(res.history["learning_rate"])
+    assert rates.size == res.epochs and rates[0] == pytest.approx(3e-3)
+    steps = np.log(rates[1:] / rates[:-1]) / np.log(0.5)
+    np.testing.assert_allclose(steps, np.round(steps), atol=1e-5)  # whole halvings
+    assert np.all(steps >= -1e-6) and rates.min() >= 3e-3 / 64 * (1 - 1e-6)
+    # Halved exactly after an epoch that did not beat the best validation
+    # loss by 1e-4 (Keras's min_delta), i.e. patience 1.
+    val, best = np.array(res.history["val_loss"]), np.inf
+    for e in range(rates.size - 1):
+        stalled = not val[e] < best - 1e-4
+        best = best if stalled else val[e]
+        assert (rates[e + 1] < rates[e]) == stalled, (e, val, rates)
+
+
 def test_default_hyperparameters_per_architecture() -> None:
     from rsolc.models import default_hyper
 
@@ -270,7 +336,9 @@ def test_default_hyperparameters_per_architecture() -> None:
     # The paper's network trains exactly as Sect. 6.3.1: no augmentation.
     assert (paper.time_reversal, paper.fresh_noise) == (0.0, False)
     assert (ours.time_reversal, ours.fresh_noise) == (0.5, True)
-    assert paper.patience == ours.patience == 45 and paper.batch_size == 32
+    assert (paper.patience, paper.lr_patience) == (45, 0) and paper.batch_size == 32
+    # rsolc: halve the rate after 6 stalled epochs, stop after 20.
+    assert (ours.patience, ours.lr_patience) == (20, 6)
 
 
 def test_fresh_noise_without_stored_series_is_one_line_exit_2(
