@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import subprocess
 import sys
 import time
@@ -27,15 +25,7 @@ import numpy as np
 
 from rsolc.classifier import load_classifier
 from rsolc.paths import data_path, model_path
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time, machine
 
 
 def main() -> None:
@@ -70,7 +60,7 @@ def main() -> None:
         cold.append(time.perf_counter() - t0)
 
     result = {
-        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.platform()}",
+        "machine": machine(),
         "curves": args.curves,
         "threads": args.threads,
         "throughput": rows,

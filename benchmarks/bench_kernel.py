@@ -20,10 +20,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
-import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,15 +29,7 @@ from rsolc import _core, reference
 from rsolc.materials import load_material_table
 from rsolc.model import load_satellite
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, data_path
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+from timing import best_time, machine
 
 
 def unit(rng: np.random.Generator, k: int) -> NDArray[np.float64]:
@@ -188,7 +176,7 @@ def main() -> None:
     ]
     meta = {
         "threads": args.threads or _core.default_threads(),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
+        "machine": machine(),
     }
     if args.json:
         print(json.dumps({"results": rows, **meta}, indent=2))

@@ -118,6 +118,6 @@ def _classify(data: dict[str, Any]) -> tuple[list[str], Any]:
     from rsolc.preprocess import prepare
 
     clf = load_classifier(model_path(DEFAULT_MODEL))
-    series = {src: data[f"series/{src}"].astype(np.float64) for src in clf.required_columns()}
+    series = clf.preprocessing.dataset_series(data)
     p = clf.probabilities(prepare(data["counts"].astype(np.float64), clf.preprocessing, series))
     return [clf.class_names[int(k)] for k in np.argmax(p, axis=1)], p.max(axis=1)

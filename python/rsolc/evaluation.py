@@ -9,22 +9,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rsolc.classifier import Classifier, load_classifier
+from rsolc.classifier import load_classifier
 from rsolc.errors import InputError
 from rsolc.preprocess import prepare, random_gaps
 from rsolc.random import generator
 
 SNR_BINS = (0.0, 15.0, 20.0, 25.0, 30.0, float("inf"))
 SNR_LABELS = ("<15", "15-20", "20-25", "25-30", ">=30")
-
-
-def _series(data: dict[str, Any], clf: Classifier, idx: NDArray[np.int64]) -> dict[str, Any]:
-    from rsolc.preprocess import _SOURCES
-
-    return {
-        _SOURCES[c]: data[f"series/{_SOURCES[c]}"][idx].astype(np.float64)
-        for c in clf.preprocessing.ancillary
-    }
 
 
 def _accuracy(truth: NDArray[Any], pred: NDArray[Any]) -> float | None:
@@ -91,7 +82,7 @@ def evaluate(
     test = np.flatnonzero((data["split"] if split is None else np.asarray(split)) == 1)
     counts = data["counts"][test].astype(np.float64)
     truth = data["labels"][test].astype(np.int64)
-    series = _series(data, clf, test)
+    series = clf.preprocessing.dataset_series(data, test)
     pred = np.argmax(clf.probabilities(prepare(counts, clf.preprocessing, series)), axis=1)
     result = score(
         truth, pred, names, data["meta/peak_snr"][test], data["meta/n_magnitude_peaks"][test]

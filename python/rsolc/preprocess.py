@@ -53,6 +53,16 @@ class Preprocessing:
         """Channels computed from the geometry (not counts or mask)."""
         return tuple(c for c in self.channels if c in _SOURCES)
 
+    def dataset_series(
+        self, data: Mapping[str, Any], idx: NDArray[np.int64] | slice = slice(None)
+    ) -> dict[str, F64]:
+        """The per-sample series of curves ``idx`` of a dataset that the
+        ancillary channels are computed from (``prepare``'s ``series``)."""
+        return {
+            _SOURCES[c]: np.asarray(data[f"series/{_SOURCES[c]}"][idx], dtype=np.float64)
+            for c in self.ancillary
+        }
+
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         d = asdict(self)

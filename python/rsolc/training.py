@@ -38,16 +38,6 @@ def _quiet_tensorflow() -> None:
     os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
 
 
-def _series(data: dict[str, Any], pre: Preprocessing, idx: NDArray[np.int64]) -> dict[str, Any]:
-    from rsolc.preprocess import _SOURCES
-
-    return {
-        src: data[f"series/{src}"][idx].astype(np.float64)
-        for ch, src in _SOURCES.items()
-        if ch in pre.channels
-    }
-
-
 def _onehot(labels: NDArray[Any], k: int) -> NDArray[np.float32]:
     out = np.zeros((labels.size, k), dtype=np.float32)
     out[np.arange(labels.size), labels.astype(np.int64)] = 1.0
@@ -160,7 +150,7 @@ def train(
     keras.utils.set_random_seed(seed)
     model = build_model(arch, pre.length, len(pre.channels), len(names), hp)
     rng = generator(seed, 0, "gaps")
-    x_val = prepare(counts[val_idx], pre, _series(data, pre, val_idx))
+    x_val = prepare(counts[val_idx], pre, pre.dataset_series(data, val_idx))
     y_val = _onehot(labels[val_idx], len(names))
 
     class Batches(keras.utils.PyDataset):  # type: ignore[misc]
@@ -196,7 +186,7 @@ def train(
             if gapped.any():
                 c = c.copy()
                 c[gapped] = random_gaps(c[gapped], rng, pre.gap_fraction_train)
-            series = _series(data, pre, idx)
+            series = pre.dataset_series(data, idx)
             y = labels[idx].copy()
             if hp.time_reversal > 0.0:
                 rev = (rng.uniform(size=idx.size) < hp.time_reversal) & (mirror[y] >= 0)

@@ -289,7 +289,6 @@ def test_time_symmetric_model_averages_a_curve_and_its_reversal(
     small: dict[str, Any], tmp_path: Path
 ) -> None:
     from rsolc.classifier import mirrored_labels
-    from rsolc.evaluation import _series
 
     model = tmp_path / "sym.keras"
     hyper = Hyper(max_epochs=2, patience=2, batch_size=16, time_reversal=0.5, lr_patience=1)
@@ -299,7 +298,11 @@ def test_time_symmetric_model_averages_a_curve_and_its_reversal(
     assert clf.time_symmetric and not load_classifier(small["model"]).time_symmetric
     data = read_dataset(small["data"])
     idx = np.arange(12)
-    x = prepare(data["counts"][idx].astype(np.float64), clf.preprocessing, _series(data, clf, idx))
+    x = prepare(
+        data["counts"][idx].astype(np.float64),
+        clf.preprocessing,
+        clf.preprocessing.dataset_series(data, idx),
+    )
     # The network itself still matches Keras to 1e-5.
     keras_p = np.asarray(load_keras(model)(x, training=False))
     np.testing.assert_allclose(clf.forward(x), keras_p, atol=1e-5, rtol=0)
