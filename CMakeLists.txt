@@ -1,5 +1,9 @@
 cmake_minimum_required(VERSION 3.20)
-project(rsolc VERSION 0.1.0 LANGUAGES CXX)
+# The version has one source, python/rsolc/_version.py (pyproject.toml reads it too).
+file(STRINGS "${CMAKE_CURRENT_SOURCE_DIR}/python/rsolc/_version.py" _rsolc_version_line
+     REGEX "^__version__ = ")
+string(REGEX REPLACE "^__version__ = \"([^\"]+)\"$" "\\1" RSOLC_VERSION "${_rsolc_version_line}")
+project(rsolc VERSION ${RSOLC_VERSION} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -25,8 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc import reference
-from rsolc.brdf_data import read_measurements
-from rsolc.brdf_fit import (
+from rsolc.fit.brdf import (
     DEFAULT_BOUNDS,
     FitSettings,
     _from_search,
@@ -35,7 +34,8 @@ from rsolc.brdf_fit import (
     rmse,
 )
 from rsolc.paths import data_path
-from rsolc.random import seeded_global_numpy
+from rsolc.reflectance.measurements import read_measurements
+from rsolc.rng import seeded_global_numpy
 
 
 def baseline(meas, settings: FitSettings, seed: int) -> tuple[NDArray[np.float64], float, int]:  # type: ignore[no-untyped-def]

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from rsolc.classifier import load_classifier
+from rsolc.ml.classifier import load_classifier
 from rsolc.paths import data_path, model_path
 from timing import best_time, machine
 

@@ -26,9 +26,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc import _core, reference
-from rsolc.materials import load_material_table
-from rsolc.model import load_satellite
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, data_path
+from rsolc.reflectance.materials import load_material_table
+from rsolc.reflectance.satellite import load_satellite
 from timing import best_time, machine
 
 

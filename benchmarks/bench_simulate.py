@@ -26,10 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from rsolc import model as model_module
-from rsolc import reference, simulate
-from rsolc.dataset import prepare_job, simulate_dataset
-from rsolc.simulate import SimulationConfig, simulate_block, usable_passes
+from rsolc import pipeline, reference
+from rsolc.attitude import models as attitude_models
+from rsolc.dataset.block import simulate_block
+from rsolc.dataset.draws import SimulationConfig, usable_passes
+from rsolc.dataset.jobs import prepare_job, simulate_dataset
+from rsolc.noise import counts
+from rsolc.reflectance import satellite
 
 
 def reference_core() -> types.SimpleNamespace:
@@ -95,12 +98,27 @@ def main() -> None:
         out["engine_file_mb"] = (Path(tmp) / "data.h5").stat().st_size / 1e6
     out["curves"] = args.n
     out["workers"] = args.workers
+    engine_block, ref_block = _same_block_both_ways(inputs, cfg, args.reference_curves, out)
+    e, r = engine_block["series/electrons"], ref_block["series/electrons"]
+    out["engine_curves_per_s"] = args.n / out["engine_s"]
+    out["reference_curves_per_s"] = out["reference_curves"] / out["reference_s"]
+    out["ratio"] = out["engine_curves_per_s"] / out["reference_curves_per_s"]
+    out["max_relative_difference_electrons"] = float(np.max(np.abs(e - r) / np.maximum(r, 1e-30)))
+    out["counts_equal_fraction"] = float(np.mean(engine_block["counts"] == ref_block["counts"]))
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return
+    _print(out, args, cfg)
 
-    from rsolc.dataset import _load
+
+def _same_block_both_ways(
+    inputs: Any, cfg: SimulationConfig, k: int, out: dict[str, Any]
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The same k curves in one process on one thread: engine, then reference."""
+    from rsolc.dataset.jobs import _load
 
     state = _load(inputs)
     usable = usable_passes(state["catalog"], cfg.duration_s)
-    k = args.reference_curves
 
     def block(count: int) -> tuple[dict[str, Any], float]:
         t0 = time.perf_counter()
@@ -119,8 +137,9 @@ def main() -> None:
 
     block(4)  # warm-up (imports)
     engine_block, t_engine_block = block(k)
-    # The engine is reached through rsolc.simulate and rsolc.model (the kernel).
-    modules = (simulate, model_module)
+    # The engine is reached through the pipeline's stages: the kernel
+    # (reflectance), the signal chain (pipeline), the noise and the attitude.
+    modules = (pipeline, satellite, counts, attitude_models)
     saved = [m._core for m in modules]
     for m in modules:
         m._core = reference_core()  # type: ignore[assignment]
@@ -129,19 +148,15 @@ def main() -> None:
     finally:
         for m, core in zip(modules, saved, strict=True):
             m._core = core
-    e, r = engine_block["series/electrons"], ref_block["series/electrons"]
     out["reference_curves"] = k
     out["reference_s"] = t_ref
-    out["engine_curves_per_s"] = args.n / out["engine_s"]
-    out["reference_curves_per_s"] = k / t_ref
-    out["ratio"] = out["engine_curves_per_s"] / out["reference_curves_per_s"]
     out["engine_block_s"] = t_engine_block
     out["block_ratio"] = t_ref / t_engine_block
-    out["max_relative_difference_electrons"] = float(np.max(np.abs(e - r) / np.maximum(r, 1e-30)))
-    out["counts_equal_fraction"] = float(np.mean(engine_block["counts"] == ref_block["counts"]))
-    if args.json:
-        print(json.dumps(out, indent=2))
-        return
+    return engine_block, ref_block
+
+
+def _print(out: dict[str, Any], args: argparse.Namespace, cfg: SimulationConfig) -> None:
+    k, t_ref, t_engine_block = out["reference_curves"], out["reference_s"], out["engine_block_s"]
     if "pass_search_s" in out:
         print(f"pass search over the shipped TLE history (uncached): {out['pass_search_s']:.1f} s")
     print(

@@ -18,12 +18,12 @@ import time
 import numpy as np
 
 from rsolc import reference
-from rsolc.brdf_baselines import evaluate_fit, fit_abg, fit_metrics, fit_phong
-from rsolc.brdf_data import BrdfMeasurements, read_standard_csv
-from rsolc.brdf_fit import FitSettings, best_run, evaluate, fit_runs
-from rsolc.materials import BeardMaxwell, load_material_table
+from rsolc.fit.brdf import FitSettings, best_run, evaluate, fit_runs
 from rsolc.paths import DEFAULT_MATERIALS, data_path
-from rsolc.random import generator
+from rsolc.reflectance.baselines import evaluate_fit, fit_abg, fit_metrics, fit_phong
+from rsolc.reflectance.materials import BeardMaxwell, load_material_table
+from rsolc.reflectance.measurements import BrdfMeasurements, read_standard_csv
+from rsolc.rng import generator
 
 # Paper Table 2: RMSE after PSO and after Powell.
 PAPER = {"white_paint": (0.016, 0.01), "aluminum": (0.007, 0.001), "solar_panel": (0.05, 0.004)}

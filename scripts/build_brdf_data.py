@@ -24,7 +24,7 @@ Writes, in rsolc's standard BRDF CSV (docs/formats.md):
   - ``synthetic_aluminum.csv`` (300 rows, spectrometer + lamp);
   - ``synthetic_solar_panel.csv`` (160 rows, turntable + semicircle track).
 
-Real data: conversion by ``rsolc.brdf_data.read_lumos`` (θ = |phi|,
+Real data: conversion by ``rsolc.reflectance.measurements.read_lumos`` (θ = |phi|,
 φ = theta + 180° where phi < 0, mod 360°). Dropped: rows at zenith 90°
 (cos θr = 0; a bad row in the standard format) and, at |phi_o| >= 88°, rows
 that carry the Scatterworks placeholder 1e-4 sr^-1 (no measurement).
@@ -33,7 +33,7 @@ Everything else is kept as measured.
 Synthetic data: truth = ``rsolc.reference.beard_maxwell`` (surface normal
 +z); noise = ``max(0, truth * (1 + 0.03 e1) + 1e-4 e2)`` with e1, e2
 independent standard normals per row, drawn from
-``rsolc.random.generator(SEED, index, NOISE_STREAM)``.
+``rsolc.rng.generator(SEED, index, NOISE_STREAM)``.
 
 The script is deterministic and idempotent: it writes the same bytes on
 every run (atomically), reads every file back with
@@ -61,10 +61,15 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from rsolc.brdf_data import BrdfMeasurements, read_lumos, read_standard_csv, write_standard_csv
-from rsolc.materials import PARAMETER_NAMES, load_material_table
-from rsolc.random import generator
 from rsolc.reference import beard_maxwell
+from rsolc.reflectance.materials import PARAMETER_NAMES, load_material_table
+from rsolc.reflectance.measurements import (
+    BrdfMeasurements,
+    read_lumos,
+    read_standard_csv,
+    write_standard_csv,
+)
+from rsolc.rng import generator
 
 F64 = NDArray[np.float64]
 
@@ -184,7 +189,7 @@ REAL_SETS = (
 # --------------------------------------------------------------------------
 #: Seed of the synthetic measurement noise (fixed; change it and the files change).
 SEED = 20240501
-#: Stream name of the noise in rsolc.random.generator.
+#: Stream name of the noise in rsolc.rng.generator.
 NOISE_STREAM = "synthetic-brdf-noise"
 #: Multiplicative noise, relative rms (3 %).
 NOISE_RELATIVE = 0.03
@@ -285,7 +290,7 @@ class SyntheticSet:
 
     out: str
     material: str
-    index: int  # curve_index of rsolc.random.generator
+    index: int  # curve_index of rsolc.rng.generator
     rows: int  # the paper's N_m (Table 1)
     geometry: str
     instrument: tuple[str, ...]
@@ -422,7 +427,8 @@ def build_real(spec: RealSet, source_dir: Path, out_dir: Path) -> dict[str, obje
         "Conversion: the source is LUMOS format, 'phi_i theta_i phi_o theta_o brdf' with phi the",
         "ZENITH and theta the AZIMUTH angle (deg) and negative phi_o on the source's side of the",
         "plane. Here (rsolc standard, both directions pointing away from the surface):",
-        "theta = |phi|, phi = theta (+180 where phi < 0), mod 360 (rsolc.brdf_data.read_lumos).",
+        "theta = |phi|, phi = theta (+180 where phi < 0), mod 360"
+        " (rsolc.reflectance.measurements.read_lumos).",
         f"The source's theta_i = {raw[0, 1]:g} becomes phi_i = {meas.phi_i[0]:g}; the specular"
         " side (phi_o > 0)",
         "has phi_r = 0 (= phi_i + 180), the source side (phi_o < 0) phi_r = 180 (= phi_i,",
@@ -544,7 +550,7 @@ def build_synthetic(spec: SyntheticSet, out_dir: Path) -> dict[str, object]:
         f"{100 * NOISE_RELATIVE:g} % rms multiplicative (calibration/speckle) plus a"
         f" {NOISE_FLOOR:g} sr^-1 rms",
         "additive detector floor, clipped at >= 0.",
-        f"Random numbers: rsolc.random.generator(seed={SEED}, curve_index={spec.index},",
+        f"Random numbers: rsolc.rng.generator(seed={SEED}, curve_index={spec.index},",
         f'stream="{NOISE_STREAM}"); e1 = its first {spec.rows} standard normals, e2 the next'
         f" {spec.rows}.",
         "Angles in degrees, BRDF in sr^-1, both directions pointing away from the surface;",

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Prebuild the pass catalogue of the shipped TLE history over the shipped site.
 
-Runs :func:`rsolc.passes.cached_passes` on ``data/tle/cryosat2_2010_2022.tle``
+Runs :func:`rsolc.geometry.cache.cached_passes` on ``data/tle/cryosat2_2010_2022.tle``
 (CryoSat-2, 2010-2022) and ``data/site_atlanta.toml`` with the default
 thresholds (elevation >= 30 deg, Sun <= -12 deg, 1 s samples), printing
 progress, so that later ``rsolc simulate`` runs find the catalogue in the
@@ -25,9 +25,9 @@ import time
 from datetime import datetime, timezone
 
 from rsolc.errors import InputError
-from rsolc.passes import cache_key, cached_passes, default_cache_dir
+from rsolc.geometry.cache import cache_key, cached_passes, default_cache_dir
 from rsolc.paths import DEFAULT_SITE, DEFAULT_TLE, data_path
-from rsolc.profiles import load_site
+from rsolc.radiometry.profiles import load_site
 
 
 def _iso(t: float) -> str:

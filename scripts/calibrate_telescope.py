@@ -17,13 +17,13 @@ import sys
 
 import numpy as np
 
-from rsolc.attitude import Maneuver, random_axis, random_rotation, to_mesh_frame
-from rsolc.engine import observe
-from rsolc.materials import load_material_table
-from rsolc.model import load_satellite
+from rsolc.attitude.maneuvers import Maneuver, random_axis, random_rotation, to_mesh_frame
+from rsolc.geometry.synthetic import overhead_pass
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, DEFAULT_SITE, DEFAULT_TELESCOPE, data_path
-from rsolc.profiles import load_site, load_telescope
-from rsolc.synthetic import overhead_pass
+from rsolc.pipeline import observe
+from rsolc.radiometry.profiles import load_site, load_telescope
+from rsolc.reflectance.materials import load_material_table
+from rsolc.reflectance.satellite import load_satellite
 
 BINS = (0.0, 15.0, 20.0, 25.0, 30.0, np.inf)
 

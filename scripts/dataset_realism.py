@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from rsolc.dataset import read_dataset
+from rsolc.dataset.store import read_dataset
 
 BINS = (0.0, 15.0, 20.0, 25.0, 30.0, np.inf)
 LABELS = ("< 15", "15-20", "20-25", "25-30", ">= 30")

@@ -20,11 +20,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-import rsolc.attitude
-from rsolc.dataset import prepare_job, simulate_dataset
-from rsolc.simulate import ManeuverRanges, SimulationConfig
+import rsolc.attitude.maneuvers
+from rsolc.dataset.draws import ManeuverRanges, SimulationConfig
+from rsolc.dataset.jobs import prepare_job, simulate_dataset
 
-_integral = rsolc.attitude.Maneuver.rate_and_angle
+_integral = rsolc.attitude.maneuvers.Maneuver.rate_and_angle
 
 
 def _rate_times_t(self: Any, t_s: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -40,7 +40,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     # Replaced in this process only; worker processes are forked from it.
-    rsolc.attitude.Maneuver.rate_and_angle = _rate_times_t  # type: ignore[method-assign]
+    rsolc.attitude.maneuvers.Maneuver.rate_and_angle = _rate_times_t  # type: ignore[method-assign]
     cfg = SimulationConfig(
         n_curves=args.curves, seed=args.seed, ranges=ManeuverRanges(min_rotation_deg=0.0)
     )

@@ -58,7 +58,7 @@ def load_mesh(
     path: str, material_names: list[str], scale: float = 1.0, default_material: str = ""
 ) -> dict[str, Any]: ...
 
-# nn (sequential 1-D networks from Keras layer dicts; see rsolc.nn_export)
+# nn (sequential 1-D networks from Keras layer dicts; see rsolc.ml.export)
 class NNModel:
     def __init__(
         self, layers: list[dict[str, Any]], input_shape: tuple[int | None, int | None] | None = None

@@ -11,11 +11,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from rsolc.attitude import CLASS_NAMES
+from rsolc.attitude.maneuvers import CLASS_NAMES
+
+if TYPE_CHECKING:
+    from rsolc.dataset.store import Dataset
 
 
 @dataclass(frozen=True)
@@ -62,10 +65,11 @@ def run_demo(
 
     Returns the per-curve summary and the paths written.
     """
-    from rsolc.dataset import export_curve, prepare_job, read_dataset, simulate_dataset
-    from rsolc.plots import plot_curve, plot_dataset
-    from rsolc.recording import load_curve
-    from rsolc.simulate import SimulationConfig
+    from rsolc.dataset.draws import SimulationConfig
+    from rsolc.dataset.jobs import prepare_job, simulate_dataset
+    from rsolc.dataset.store import export_curve, load_curve, read_dataset
+    from rsolc.plots.curves import plot_curve
+    from rsolc.plots.dataset import plot_dataset
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,8 +88,8 @@ def run_demo(
     predicted, confidence = _classify(data)
     files = {"dataset": str(data_file)}
     files["dataset_plot"] = str(plot_dataset(data, out / "dataset.png"))
-    labels = data["labels"]
-    for c, name in enumerate(data["class_names"]):
+    labels = data.labels
+    for c, name in enumerate(data.class_names):
         idx = np.flatnonzero(labels == c)
         if idx.size:
             files[f"curve_{name}"] = str(
@@ -96,13 +100,13 @@ def run_demo(
         CurveSummary(
             index=i,
             label=CLASS_NAMES[int(labels[i])],
-            kind=data["meta/kind"][i].decode(),
-            omega0_deg_s=float(data["meta/omega0_deg_s"][i]),
-            max_elevation_deg=float(data["meta/max_elevation_deg"][i]),
-            peak_snr=float(data["meta/peak_snr"][i]),
-            magnitude_peaks=int(data["meta/n_magnitude_peaks"][i]),
-            median_counts=float(np.median(data["counts"][i])),
-            split="test" if data["split"][i] else "train",
+            kind=data.meta("kind")[i].decode(),
+            omega0_deg_s=float(data.meta("omega0_deg_s")[i]),
+            max_elevation_deg=float(data.meta("max_elevation_deg")[i]),
+            peak_snr=float(data.meta("peak_snr")[i]),
+            magnitude_peaks=int(data.meta("n_magnitude_peaks")[i]),
+            median_counts=float(np.median(data.counts[i])),
+            split="test" if data.split[i] else "train",
             predicted=predicted[i],
             p_predicted=float(confidence[i]),
         )
@@ -111,13 +115,13 @@ def run_demo(
     return DemoResult(rows, files)
 
 
-def _classify(data: dict[str, Any]) -> tuple[list[str], Any]:
+def _classify(data: Dataset) -> tuple[list[str], Any]:
     """The shipped model's prediction for every curve of a dataset."""
-    from rsolc.classifier import load_classifier
+    from rsolc.ml.classifier import load_classifier
+    from rsolc.ml.preprocess import prepare
     from rsolc.paths import DEFAULT_MODEL, model_path
-    from rsolc.preprocess import prepare
 
     clf = load_classifier(model_path(DEFAULT_MODEL))
     series = clf.preprocessing.dataset_series(data)
-    p = clf.probabilities(prepare(data["counts"].astype(np.float64), clf.preprocessing, series))
+    p = clf.probabilities(prepare(data.counts.astype(np.float64), clf.preprocessing, series))
     return [clf.class_names[int(k)] for k in np.argmax(p, axis=1)], p.max(axis=1)

@@ -15,6 +15,47 @@ from pathlib import Path
 
 from rsolc.errors import InputError
 
+PLOT_SUFFIXES = (".png", ".pdf")
+
+
+def check_new_output(path: str | Path, overwrite: bool) -> None:
+    """Refuse to replace an existing output unless asked to.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output about to be written.
+    overwrite : bool
+        Whether an existing ``path`` may be replaced.
+
+    Raises
+    ------
+    InputError
+        ``path`` exists and ``overwrite`` is False.
+    """
+    if not overwrite and Path(path).exists():
+        raise InputError("output exists; pass --overwrite to replace it", path=path)
+
+
+def check_plot_suffix(path: str | Path) -> None:
+    """Refuse a figure output whose suffix is neither .png nor .pdf.
+
+    Parameters
+    ----------
+    path : str or Path
+        The figure about to be written.
+
+    Raises
+    ------
+    InputError
+        The suffix (case-insensitive) is not .png or .pdf.
+    """
+    p = Path(path)
+    if p.suffix.lower() not in PLOT_SUFFIXES:
+        raise InputError(
+            f"plot output must end in .png or .pdf, got {p.suffix or 'no suffix'!r}", path=p
+        )
+
 
 @contextlib.contextmanager
 def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]:
@@ -33,8 +74,7 @@ def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]
         Where to write. It is removed if the block raises.
     """
     target = Path(path)
-    if not overwrite and target.exists():
-        raise InputError("output exists; pass --overwrite to replace it", path=target)
+    check_new_output(target, overwrite)
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
         raise InputError("output directory does not exist", path=directory)

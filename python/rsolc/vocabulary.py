@@ -18,3 +18,10 @@ GEOMETRY_SERIES: tuple[str, ...] = (
 #: Per-sample series stored for every simulated curve besides the counts (and
 #: the visible-illuminated area per material, ``area_<material>``), in order.
 SERIES: tuple[str, ...] = ("electrons", "variance", "snr", "magnitude", *GEOMETRY_SERIES)
+
+#: Edges of the peak-SNR bins of the paper's Fig. 13a (lower inclusive).
+SNR_BINS: tuple[float, ...] = (0.0, 15.0, 20.0, 25.0, 30.0, float("inf"))
+#: Their labels in machine-readable output (evaluation JSON keys).
+SNR_LABELS: tuple[str, ...] = ("<15", "15-20", "20-25", "25-30", ">=30")
+#: Their labels in figures.
+SNR_TITLES: tuple[str, ...] = ("< 15", "15–20", "20–25", "25–30", "≥ 30")

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rsolc.brdf_baselines import (
+from rsolc.reflectance.baselines import (
     BaselineFit,
     abg,
     evaluate_fit,
@@ -18,7 +18,7 @@ from rsolc.brdf_baselines import (
     fit_phong,
     phong,
 )
-from rsolc.brdf_data import BrdfMeasurements, read_lumos
+from rsolc.reflectance.measurements import BrdfMeasurements, read_lumos
 
 from .conftest import REPO
 

@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rsolc.brdf_data import (
+from rsolc.errors import InputError
+from rsolc.reflectance.measurements import (
     BrdfMeasurements,
     detect_format,
     read_lumos,
@@ -16,7 +17,6 @@ from rsolc.brdf_data import (
     read_standard_csv,
     write_standard_csv,
 )
-from rsolc.errors import InputError
 
 from .conftest import REPO, TEST_DATA
 

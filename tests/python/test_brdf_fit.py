@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 from rsolc import _core, reference
-from rsolc.brdf_data import BrdfMeasurements, read_lumos
-from rsolc.brdf_fit import (
+from rsolc.errors import InputError
+from rsolc.fit.brdf import (
     DEFAULT_BOUNDS,
     PAPER_BOUNDS,
     FitBounds,
@@ -26,8 +26,8 @@ from rsolc.brdf_fit import (
     metrics,
     rmse,
 )
-from rsolc.errors import InputError
-from rsolc.materials import PARAMETER_NAMES, BeardMaxwell, load_material_table
+from rsolc.reflectance.materials import PARAMETER_NAMES, BeardMaxwell, load_material_table
+from rsolc.reflectance.measurements import BrdfMeasurements, read_lumos
 
 from .conftest import REPO
 

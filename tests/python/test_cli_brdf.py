@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rsolc.brdf_data import write_standard_csv
-from rsolc.materials import PARAMETER_NAMES, BeardMaxwell, load_material_table
+from rsolc.reflectance.materials import PARAMETER_NAMES, BeardMaxwell, load_material_table
+from rsolc.reflectance.measurements import write_standard_csv
 
 from .conftest import REPO, TEST_DATA
 from .test_brdf_fit import TABLE2_AL, median_relative_error, synthetic

@@ -18,11 +18,12 @@ import h5py
 import numpy as np
 import pytest
 
-from rsolc.dataset import JobInputs, prepare_job, read_dataset, simulate_dataset
+from rsolc.dataset.draws import SimulationConfig
+from rsolc.dataset.jobs import JobInputs, prepare_job, simulate_dataset
+from rsolc.dataset.recording import read_recording
+from rsolc.dataset.store import read_dataset
+from rsolc.geometry.tle import tle_checksum
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_SITE, DEFAULT_TLE, data_path
-from rsolc.recording import read_recording
-from rsolc.simulate import SimulationConfig
-from rsolc.tle import tle_checksum
 
 from .conftest import TEST_DATA
 
@@ -39,7 +40,7 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def durations(job: JobInputs) -> np.ndarray:
-    from rsolc.passes import PassCatalog
+    from rsolc.geometry.catalog import PassCatalog
 
     cat = PassCatalog.load(job.passes)
     t = [cat.pass_arrays(i)["t_unix"] for i in range(cat.n_passes)]

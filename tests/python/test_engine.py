@@ -19,9 +19,9 @@ from rsolc import (
     observe,
     reference,
 )
-from rsolc.attitude import Maneuver, to_mesh_frame
+from rsolc.attitude.maneuvers import Maneuver, to_mesh_frame
+from rsolc.geometry.synthetic import overhead_pass
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, DEFAULT_SITE, DEFAULT_TELESCOPE, data_path
-from rsolc.synthetic import overhead_pass
 
 from .conftest import TEST_DATA
 

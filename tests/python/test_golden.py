@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from rsolc import load_material_table, load_satellite, load_site, load_telescope, observe
-from rsolc.attitude import Maneuver, to_mesh_frame
+from rsolc.attitude.maneuvers import Maneuver, to_mesh_frame
+from rsolc.geometry.synthetic import overhead_pass
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, DEFAULT_SITE, DEFAULT_TELESCOPE, data_path
-from rsolc.synthetic import overhead_pass
 
 GOLDEN = Path(__file__).resolve().parents[1] / "golden"
 CASES = {

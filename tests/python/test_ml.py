@@ -14,14 +14,15 @@ import pytest
 
 os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
 
-from rsolc.classifier import exported_path, load_classifier, sidecar_path
-from rsolc.dataset import export_curve, prepare_job, read_dataset, simulate_dataset
+from rsolc.dataset.draws import SimulationConfig
+from rsolc.dataset.jobs import prepare_job, simulate_dataset
+from rsolc.dataset.store import export_curve, read_dataset
 from rsolc.errors import InputError
-from rsolc.models import Hyper
-from rsolc.preprocess import Preprocessing, prepare, random_gaps, resample
-from rsolc.random import generator
-from rsolc.simulate import SimulationConfig
-from rsolc.training import export_model, load_keras, train
+from rsolc.ml.architectures import Hyper
+from rsolc.ml.classifier import exported_path, load_classifier, sidecar_path
+from rsolc.ml.preprocess import Preprocessing, prepare, random_gaps, resample
+from rsolc.ml.training import export_model, load_keras, train
+from rsolc.rng import generator
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -203,7 +204,7 @@ def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
 
 
 def test_evaluate_splits_retrains_and_reports_spread(small: dict[str, Any]) -> None:
-    from rsolc.evaluation import evaluate_splits
+    from rsolc.ml.evaluation import evaluate_splits
 
     # Two splits, the small model's settings (3 epochs): the machinery, not the score.
     res = evaluate_splits(small["model"], small["data"], 2, seed=1)
@@ -217,7 +218,7 @@ def test_evaluate_splits_retrains_and_reports_spread(small: dict[str, Any]) -> N
 def test_evaluate_refuses_a_test_split_that_may_hold_training_curves(
     small: dict[str, Any], tmp_path: Path
 ) -> None:
-    from rsolc.evaluation import evaluate
+    from rsolc.ml.evaluation import evaluate
 
     # Same seed as the model's dataset, fewer curves: its first curves are the
     # model's, split differently.
@@ -237,7 +238,7 @@ def test_evaluate_refuses_a_test_split_that_may_hold_training_curves(
 
 
 def test_mirrored_labels_swap_accelerating_and_stabilizing() -> None:
-    from rsolc.classifier import mirrored_labels
+    from rsolc.ml.classifier import mirrored_labels
 
     names = ("accelerating", "inactive", "stabilizing", "tumbling")
     assert mirrored_labels(names).tolist() == [2, 1, 0, 3]
@@ -247,7 +248,7 @@ def test_mirrored_labels_swap_accelerating_and_stabilizing() -> None:
 
 def test_fresh_noise_redraws_the_stored_noise_model(small: dict[str, Any]) -> None:
     from rsolc import _core
-    from rsolc.training import _telescope_of
+    from rsolc.ml.training import _telescope_of
 
     data = read_dataset(small["data"])
     tel = _telescope_of(data)
@@ -288,7 +289,7 @@ def test_augmented_training_is_repeatable(small: dict[str, Any], tmp_path: Path)
 def test_time_symmetric_model_averages_a_curve_and_its_reversal(
     small: dict[str, Any], tmp_path: Path
 ) -> None:
-    from rsolc.classifier import mirrored_labels
+    from rsolc.ml.classifier import mirrored_labels
 
     model = tmp_path / "sym.keras"
     hyper = Hyper(max_epochs=2, patience=2, batch_size=16, time_reversal=0.5, lr_patience=1)
@@ -333,7 +334,7 @@ def test_learning_rate_schedule_only_halves(small: dict[str, Any], tmp_path: Pat
 
 
 def test_default_hyperparameters_per_architecture() -> None:
-    from rsolc.models import default_hyper
+    from rsolc.ml.architectures import default_hyper
 
     paper, ours = default_hyper("paper"), default_hyper("rsolc")
     # The paper's network trains exactly as Sect. 6.3.1: no augmentation.

@@ -1,4 +1,4 @@
-"""The C++ forward pass of exported Keras classifiers (rsolc.nn_export)."""
+"""The C++ forward pass of exported Keras classifiers (rsolc.ml.export)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ import pytest
 
 from rsolc import _core
 from rsolc.errors import InputError
-from rsolc.nn_export import ExportedModel, export_keras, load_exported, save_exported
+from rsolc.ml.export import ExportedModel, export_keras, load_exported, save_exported
 
 TOL = 1e-5  # absolute, on probabilities (Keras computes in float32)
 

@@ -8,19 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rsolc import astro, passes
+from rsolc.constants import EARTH_RADIUS_KM
 from rsolc.errors import InputError
-from rsolc.passes import (
-    EARTH_RADIUS_KM,
-    SAMPLE_FIELDS,
-    PassCatalog,
-    cache_key,
-    cached_passes,
-    find_passes,
-    illumination_fraction,
-)
-from rsolc.profiles import Site, load_site
-from rsolc.tle import Tle, read_tles
+from rsolc.geometry import astro, cache
+from rsolc.geometry.cache import cache_key, cached_passes
+from rsolc.geometry.catalog import SAMPLE_FIELDS, PassCatalog
+from rsolc.geometry.pass_search import find_passes
+from rsolc.geometry.shadow import illumination_fraction
+from rsolc.geometry.tle import Tle, read_tles
+from rsolc.radiometry.profiles import Site, load_site
 
 from .conftest import DATA
 
@@ -331,7 +327,7 @@ def test_far_from_every_epoch_is_an_input_error(tles: list[Tle], site: Site) -> 
 
 
 def test_times_beyond_the_bundled_iers_table_are_an_input_error(site: Site, tmp_path: Path) -> None:
-    from rsolc.tle import tle_checksum
+    from rsolc.geometry.tle import tle_checksum
 
     line1 = SETS_2056[0][:68]
     path = tmp_path / "future.tle"
@@ -411,7 +407,7 @@ def test_cache_hit_returns_identical_arrays_without_astropy(
     def boom(*args: object, **kwargs: object) -> None:
         raise AssertionError("astropy work on a cache hit")
 
-    monkeypatch.setattr(passes, "find_passes", boom)
+    monkeypatch.setattr(cache, "find_passes", boom)
     monkeypatch.setattr(astro, "configure_offline", boom)
     # Defaults spelled out give the same key.
     again = cached_passes(

@@ -1,4 +1,4 @@
-"""Light-curve and dataset figures (rsolc.plots.plot_curve, plot_dataset)."""
+"""Light-curve and dataset figures (rsolc.plots.curves, rsolc.plots.dataset)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
+from rsolc.dataset.recording import read_recording, write_recording
+from rsolc.dataset.store import dataset_curve
 from rsolc.errors import InputError
-from rsolc.plots import plot_curve, plot_dataset
-from rsolc.recording import dataset_curve, read_recording, write_recording
+from rsolc.plots.curves import plot_curve
+from rsolc.plots.dataset import plot_dataset
 
 from .test_recording import curve_meta, curve_series, write_fake_dataset
 
@@ -28,7 +30,7 @@ def assert_figure(path: Path) -> None:
 
 @pytest.fixture(scope="module")
 def dataset(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    from rsolc.dataset import read_dataset
+    from rsolc.dataset.store import read_dataset
 
     return read_dataset(write_fake_dataset(tmp_path_factory.mktemp("ds") / "data.h5"))
 

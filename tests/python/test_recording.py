@@ -1,5 +1,5 @@
 """Light-curve recordings: the ECSV round trip, plain CSV input, its errors,
-and curves taken from a dataset (rsolc.recording)."""
+and curves taken from a dataset (rsolc.dataset.recording)."""
 
 from __future__ import annotations
 
@@ -12,17 +12,16 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rsolc.errors import InputError
-from rsolc.recording import (
+from rsolc.dataset.recording import (
     Recording,
     as_recording,
     column_unit,
-    dataset_curve,
-    load_curve,
     parse_utc,
     read_recording,
     write_recording,
 )
+from rsolc.dataset.store import dataset_curve, load_curve
+from rsolc.errors import InputError
 
 T0 = datetime(2024, 3, 1, 12, 0, 0, tzinfo=timezone.utc).timestamp()
 MATERIALS = ("aluminum", "solar_panel", "white_paint")
@@ -315,7 +314,7 @@ def test_unreadable_files(tmp_path: Path) -> None:
 
 
 def fake_dataset(n: int = 8, n_t: int = 50, seed: int = 0) -> dict[str, Any]:
-    """Arrays in the layout of rsolc.dataset (what read_dataset returns, less
+    """Arrays in the layout of rsolc.dataset.jobs (what read_dataset returns, less
     ``attrs``, ``class_names`` and ``config``)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n_t) / 10.0
@@ -368,10 +367,10 @@ def fake_dataset(n: int = 8, n_t: int = 50, seed: int = 0) -> dict[str, Any]:
 
 
 def write_fake_dataset(path: Path, n: int = 8, n_t: int = 50) -> Path:
-    """A dataset file as rsolc.dataset writes it, small."""
+    """A dataset file as rsolc.dataset.jobs writes it, small."""
     import h5py
 
-    from rsolc.simulate import SimulationConfig
+    from rsolc.dataset.draws import SimulationConfig
 
     cfg = SimulationConfig(n_curves=n, seed=0, duration_s=n_t / 10.0, rate_hz=10.0)
     with h5py.File(path, "w") as f:
@@ -395,7 +394,7 @@ def write_fake_dataset(path: Path, n: int = 8, n_t: int = 50) -> Path:
 
 
 def test_dataset_curve(tmp_path: Path) -> None:
-    from rsolc.dataset import read_dataset
+    from rsolc.dataset.store import read_dataset
 
     data = read_dataset(write_fake_dataset(tmp_path / "d.h5"))
     rec = dataset_curve(data, 6)
@@ -434,7 +433,7 @@ def test_dataset_curve(tmp_path: Path) -> None:
 def test_load_curve_reads_one_row_or_a_recording(tmp_path: Path) -> None:
     import h5py
 
-    from rsolc.dataset import read_dataset
+    from rsolc.dataset.store import read_dataset
 
     path = write_fake_dataset(tmp_path / "d.h5")
     whole = dataset_curve(read_dataset(path), 5)

@@ -1,4 +1,4 @@
-"""Labelled datasets (`rsolc.simulate`, `rsolc.dataset`): draws, layout,
+"""Labelled datasets (`rsolc.dataset.draws`, `rsolc.dataset.jobs`): draws, layout,
 reproducibility across workers and dask, resumption, ECSV export, realism.
 
 One small pass catalogue (the shipped CryoSat-2 TLEs over the shipped site,
@@ -19,27 +19,28 @@ import numpy as np
 import pytest
 
 import rsolc
-from rsolc import dataset as ds
-from rsolc import simulate
-from rsolc.attitude import CLASS_NAMES, KIND_CLASS, Maneuver, random_axis, random_rotation
-from rsolc.dataset import JobInputs, export_curve, prepare_job, read_dataset, simulate_dataset
-from rsolc.errors import InputError
-from rsolc.materials import load_material_table
-from rsolc.model import SatelliteModel, load_satellite
-from rsolc.passes import PassCatalog
-from rsolc.profiles import Site, Telescope, load_site, load_telescope
-from rsolc.random import generator
-from rsolc.recording import read_recording
-from rsolc.simulate import (
+from rsolc.attitude.maneuvers import CLASS_NAMES, KIND_CLASS, Maneuver, random_axis, random_rotation
+from rsolc.dataset import block as block_module
+from rsolc.dataset import draws as simulate
+from rsolc.dataset import jobs as ds
+from rsolc.dataset.block import count_magnitude_peaks, simulate_block
+from rsolc.dataset.draws import (
     SERIES,
     ManeuverRanges,
     SimulationConfig,
-    count_magnitude_peaks,
     draw_maneuver,
-    simulate_block,
     stratified_split,
 )
-from rsolc.tle import read_tles, tle_checksum
+from rsolc.dataset.jobs import JobInputs, prepare_job, simulate_dataset
+from rsolc.dataset.recording import read_recording
+from rsolc.dataset.store import export_curve, read_dataset
+from rsolc.errors import InputError
+from rsolc.geometry.catalog import PassCatalog
+from rsolc.geometry.tle import read_tles, tle_checksum
+from rsolc.radiometry.profiles import Site, Telescope, load_site, load_telescope
+from rsolc.reflectance.materials import load_material_table
+from rsolc.reflectance.satellite import SatelliteModel, load_satellite
+from rsolc.rng import generator
 
 # Searched spans, shortest first: the first with enough passes is used.
 SPANS = (
@@ -670,7 +671,8 @@ def test_tumble_at_12_deg_s_repeats_every_30_s(
             d, maneuver=Maneuver("tumbling", omega0_deg_s=12.0, duration_s=120.0)
         )
 
-    monkeypatch.setattr(simulate, "draw_curve", forced)
+    # simulate_block draws through the name it imported (rsolc.dataset.block).
+    monkeypatch.setattr(block_module, "draw_curve", forced)
     n = 12
     cfg = SimulationConfig(n_curves=n, seed=SEED, classes=("tumbling",))
     block = simulate_block(0, n, cfg, engine.catalog, engine.model, engine.telescope, engine.site)

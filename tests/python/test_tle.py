@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from rsolc.errors import InputError
-from rsolc.tle import (
+from rsolc.geometry.tle import (
     check_coverage,
     coverage_gap,
     nearest,

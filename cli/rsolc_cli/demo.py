@@ -1,0 +1,130 @@
+"""The main job and mesh inspection: ``rsolc demo``, ``rsolc mesh-info``."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import click
+
+from rsolc_cli.options import json_option, materials_option, seed_option
+
+
+@click.command()
+@click.option(
+    "--curves",
+    "-n",
+    default=40,
+    show_default=True,
+    type=click.IntRange(4, 10_000),
+    help="Number of curves (the four classes in turn).",
+)
+@seed_option(help="Seed; curve i's draws depend only on (seed, i).")
+@click.option(
+    "--out",
+    "out_dir",
+    type=click.Path(file_okay=False),
+    default="out/demo",
+    show_default=True,
+    help="Where the dataset, figures and recording go.",
+)
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(1))
+@click.option(
+    "--cache-dir",
+    type=click.Path(file_okay=False),
+    default=None,
+    help="Pass-catalogue cache (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).",
+)
+@json_option(help="Print the summary as JSON.")
+def demo(
+    curves: int, seed: int, out_dir: str, workers: int, cache_dir: str | None, as_json: bool
+) -> None:
+    """The main job: a small labelled dataset on the shipped defaults, and its plots.
+
+    Simulates the shipped 1.5U CubeSat on CryoSat-2 passes over Atlanta in
+    2015 (telescope, site and materials as shipped), writes the dataset, an
+    overview figure, one figure per class and an ECSV recording, and prints
+    a table of the curves and where the files are.
+
+    \b
+    Example:
+      rsolc demo --curves 40 --seed 0 --out out/demo
+    """
+    from rsolc.demo import run_demo
+
+    say = None if as_json else (lambda msg: click.echo(msg, err=True))
+    result = run_demo(
+        out_dir, n_curves=curves, seed=seed, workers=workers, cache_dir=cache_dir, say=say
+    )
+    if as_json:
+        click.echo(
+            json.dumps(
+                {"curves": [r.as_dict() for r in result.rows], "files": result.files}, indent=2
+            )
+        )
+        return
+    click.echo(
+        f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
+        f"{'peak SNR':>10}{'peaks':>6}{'med DC':>9}  split  predicted (p)"
+    )
+    for r in result.rows:
+        click.echo(
+            f"{r.index:>3} {r.label:<13}{r.kind:<23}{r.omega0_deg_s:>9.1f}"
+            f"{r.max_elevation_deg:>8.1f}{r.peak_snr:>10.1f}{r.magnitude_peaks:>6d}"
+            f"{r.median_counts:>9.0f}  {r.split:<5}  {r.predicted} ({r.p_predicted:.2f})"
+        )
+    correct = sum(r.predicted == r.label for r in result.rows)
+    click.echo(f"shipped model: {correct} of {len(result.rows)} curves classified correctly")
+    click.echo("files:")
+    for name, path in result.files.items():
+        click.echo(f"  {name:<22}{path}")
+
+
+@click.command("mesh-info")
+@click.argument("mesh", type=click.Path(dir_okay=False))
+@materials_option("-m", help="Material table (default: the shipped one).")
+@click.option(
+    "--scale",
+    default=1.0,
+    show_default=True,
+    type=float,
+    help="File units to metres (0.001 for millimetres).",
+)
+@click.option(
+    "--default-material", default=None, help="Material for faces that name none (STL, PLY)."
+)
+@json_option(help="Print as JSON.")
+def mesh_info(
+    mesh: str, materials: str | None, scale: float, default_material: str | None, as_json: bool
+) -> None:
+    """Load a mesh against a material table and report its facets.
+
+    \b
+    Example:
+      rsolc mesh-info data/meshes/range_a_1p5u.obj -m data/materials.toml
+    """
+    from rsolc.paths import DEFAULT_MATERIALS, data_path
+    from rsolc.reflectance.satellite import load_satellite
+
+    model = load_satellite(
+        mesh,
+        materials or data_path(DEFAULT_MATERIALS),
+        scale=scale,
+        default_material=default_material,
+    )
+    info: dict[str, Any] = {
+        "mesh": mesh,
+        "facets": model.n_facets,
+        "dropped_faces": model.dropped_faces,
+        "area_m2": model.area_by_material(),
+        "total_area_m2": float(model.areas.sum()),
+    }
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    click.echo(
+        f"{mesh}: {info['facets']} facets ({info['dropped_faces']} zero-area dropped), "
+        f"{info['total_area_m2']:.6f} m^2"
+    )
+    for name, area in info["area_m2"].items():
+        click.echo(f"  {name:<16}{area:.6f} m^2")

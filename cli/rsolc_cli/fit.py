@@ -1,0 +1,222 @@
+"""Fitting reflectance models: ``rsolc fit-brdf``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import click
+
+from rsolc_cli.options import (
+    json_option,
+    overwrite_option,
+    quiet_option,
+    seed_option,
+    swarm_options,
+)
+
+if TYPE_CHECKING:
+    from rsolc.fit.brdf import FitBounds, FitResult, FitSettings
+    from rsolc.reflectance.measurements import BrdfMeasurements
+
+
+def _parse_bound(text: str) -> tuple[str, float, float]:
+    from rsolc.errors import InputError
+    from rsolc.reflectance.materials import PARAMETER_NAMES
+
+    try:
+        name, rng = text.split("=", 1)
+        lo, hi = (float(v) for v in rng.split(":", 1))
+    except ValueError:
+        raise InputError(
+            f"--bound {text!r}: expected NAME=LOWER:UPPER, e.g. sigma=0.001:1"
+        ) from None
+    if name not in PARAMETER_NAMES:
+        raise InputError(
+            f"--bound {text!r}: unknown parameter; expected one of {', '.join(PARAMETER_NAMES)}"
+        )
+    return name, lo, hi
+
+
+@click.command("fit-brdf")
+@click.argument("measurements", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the fitted material as JSON (usable in a material table).",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["auto", "csv", "lumos"]),
+    default="auto",
+    show_default=True,
+    help="Input format (auto-detected by default).",
+)
+@click.option(
+    "--drop-bad",
+    is_flag=True,
+    help="Drop and count bad rows (non-finite, zenith >= 90, negative) instead of failing.",
+)
+@click.option(
+    "--space",
+    type=click.Choice(["log", "linear"]),
+    default="log",
+    show_default=True,
+    help="Residual space: squared error of ln(rho), or the paper's Eq. 8.",
+)
+@swarm_options
+@click.option(
+    "--bounds",
+    "bounds_name",
+    type=click.Choice(["default", "paper"]),
+    default="default",
+    show_default=True,
+    help="Search box: rsolc's (glossy-capable) or the paper's.",
+)
+@click.option(
+    "--bound",
+    "bound_overrides",
+    multiple=True,
+    metavar="NAME=LO:HI",
+    help="Override one parameter's bounds (repeatable).",
+)
+@click.option("--no-refine", is_flag=True, help="Skip the PRAXIS refinement.")
+@seed_option()
+@click.option(
+    "--runs",
+    default=1,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Independent swarms (paper Fig. 5); the best is kept.",
+)
+@click.option(
+    "--runs-plot",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="With --runs > 1: kernel densities of n and k (PNG/PDF).",
+)
+@overwrite_option()
+@json_option(help="Print the result as JSON.")
+@quiet_option()
+def fit_brdf(
+    measurements: str,
+    output: str | None,
+    fmt: str,
+    drop_bad: bool,
+    space: str,
+    particles: int,
+    iterations: int,
+    c1: float,
+    c2: float,
+    w: float,
+    bounds_name: str,
+    bound_overrides: tuple[str, ...],
+    no_refine: bool,
+    seed: int,
+    runs: int,
+    runs_plot: str | None,
+    overwrite: bool,
+    as_json: bool,
+    quiet: bool,
+) -> None:
+    """Fit Beard–Maxwell parameters to BRDF measurements: PSO, then PRAXIS.
+
+    MEASUREMENTS is a standard CSV (theta_i,phi_i,theta_r,phi_r,brdf[,weight])
+    or a LUMOS lab file (docs/formats.md).
+
+    \b
+    Example:
+      rsolc fit-brdf data/brdf/synthetic_aluminum.csv -o aluminum.json --seed 1
+      rsolc fit-brdf scan.txt --format lumos --drop-bad --runs 20 --runs-plot runs.png
+    """
+    from rsolc.fileio import atomic_output, check_new_output, check_plot_suffix
+    from rsolc.fit.brdf import FitSettings, best_run
+    from rsolc.reflectance.measurements import read_measurements
+
+    if output is not None:
+        check_new_output(output, overwrite)
+    if runs_plot is not None:
+        check_plot_suffix(runs_plot)
+    bounds = _bounds(bounds_name, bound_overrides)
+    meas = read_measurements(measurements, fmt=fmt, drop_bad=drop_bad)
+    settings = FitSettings(
+        particles=particles,
+        iterations=iterations,
+        c1=c1,
+        c2=c2,
+        w=w,
+        space=space,
+        bounds=bounds,
+        refine=not no_refine,
+    )
+    results = _fit_runs(meas, settings, runs, seed, verbose=not quiet and not as_json)
+    best = best_run(results)
+    doc = best.to_json()
+    doc["dropped_rows"] = meas.dropped
+    if runs > 1:
+        doc["runs"] = [{**r.to_json(), "settings": None} for r in results]
+    if output is not None:
+        with atomic_output(output) as tmp:
+            tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    if runs_plot is not None:
+        from rsolc.plots.brdf import plot_fit_runs
+
+        plot_fit_runs(results, runs_plot, title=f"{Path(measurements).name}: {runs} runs")
+    if as_json:
+        click.echo(json.dumps(doc, indent=2))
+        return
+    click.echo(
+        f"Beard–Maxwell fit of {measurements}: {best.n_measurements} measurements, "
+        f"{space} space, seed {seed}, run {best.run} of {runs}"
+    )
+    _echo_fit(best)
+    for written in (output, runs_plot):
+        if written is not None:
+            click.echo(f"wrote {written}")
+
+
+def _fit_runs(
+    meas: BrdfMeasurements, settings: FitSettings, runs: int, seed: int, *, verbose: bool
+) -> list[FitResult]:
+    """Every run's fit; verbose: with the input's notes and a progress bar on stderr."""
+    from rsolc.fit.brdf import fit_runs
+
+    if not verbose:
+        return fit_runs(meas, settings, runs, seed=seed)
+    for note in meas.notes:
+        click.echo(f"note: {note}", err=True)
+    for why, count in meas.dropped.items():
+        click.echo(f"dropped {count} rows: {why}", err=True)
+    if runs == 1:
+        return fit_runs(meas, settings, runs, seed=seed)
+    with click.progressbar(length=runs, label="fitting", file=sys.stderr) as bar:
+        return fit_runs(meas, settings, runs, seed=seed, on_run=lambda _: bar.update(1))
+
+
+def _bounds(bounds_name: str, bound_overrides: tuple[str, ...]) -> FitBounds:
+    """The search box: the named one with each --bound override applied."""
+    from rsolc.fit.brdf import DEFAULT_BOUNDS, PAPER_BOUNDS
+
+    bounds = PAPER_BOUNDS if bounds_name == "paper" else DEFAULT_BOUNDS
+    for text in bound_overrides:
+        name, lo, hi = _parse_bound(text)
+        bounds = bounds.with_bound(name, lo, hi)
+    return bounds
+
+
+def _echo_fit(best: FitResult) -> None:
+    """The fitted parameters and the fit's errors, one per line."""
+    m = best.metrics["powell"]
+    for name, value in zip(
+        ("n", "k", "σ", "ψ", "Ω", "B", "ρ_D", "ρ_V"), best.material.to_array(), strict=True
+    ):
+        click.echo(f"  {name:<6}{value:>12.5g}")
+    click.echo(f"  RMSE after PSO      {best.rmse_pso:>10.4g} sr^-1 (Eq. 8, linear)")
+    click.echo(f"  RMSE after Powell   {best.rmse_powell:>10.4g} sr^-1")
+    click.echo(f"  log-space RMSE      {m['rmse_log']:>10.4g}")
+    click.echo(f"  median rel. error   {m['median_relative_error']:>10.4g}")

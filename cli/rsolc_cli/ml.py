@@ -1,0 +1,311 @@
+"""Classifiers: ``rsolc train``, ``evaluate``, ``classify``, ``export-model``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import click
+
+from rsolc_cli.options import json_option, overwrite_option, quiet_option, seed_option
+
+
+@click.command()
+@click.argument("dataset", type=click.Path(dir_okay=False))
+@click.option(
+    "--arch",
+    type=click.Choice(["paper", "rsolc"]),
+    default="paper",
+    show_default=True,
+    help="paper: Sect. 6.3.1 exactly; rsolc: counts + gap mask + geometry channels.",
+)
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    required=True,
+    help="The model file (.keras); .keras.json and .keras.npz go beside it.",
+)
+@seed_option()
+@click.option(
+    "--epochs",
+    "max_epochs",
+    default=400,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Most epochs (early stopping usually ends sooner).",
+)
+@click.option(
+    "--patience",
+    default=None,
+    type=click.IntRange(1),
+    help="Early-stopping patience on the validation loss, epochs  [default: paper 45, rsolc 20]",
+)
+@click.option("--batch-size", default=32, show_default=True, type=click.IntRange(1))
+@click.option("--learning-rate", default=1e-3, show_default=True, type=click.FloatRange(min=0))
+@click.option(
+    "--dropout",
+    default=0.6,
+    show_default=True,
+    type=click.FloatRange(0, 0.95),
+    help="Dropout of the two dense layers (paper arch; the rsolc head uses 0.3).",
+)
+@click.option(
+    "--activity-l2",
+    default=1e-5,
+    show_default=True,
+    type=click.FloatRange(min=0),
+    help="L2 activity regularisation of the convolutions (paper arch).",
+)
+@click.option(
+    "--validation-fraction",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(0.01, 0.5),
+    help="Share of the training split held out for early stopping.",
+)
+@click.option(
+    "--time-reversal",
+    default=None,
+    type=click.FloatRange(0.0, 1.0),
+    help="Share of training curves played backwards each epoch (accelerating and "
+    "stabilizing swap)  [default: paper 0, rsolc 0.5]",
+)
+@click.option(
+    "--fresh-noise/--stored-noise",
+    default=None,
+    help="Redraw each training curve's sensor noise every epoch from its stored "
+    "expected signal  [default: paper stored, rsolc fresh]",
+)
+@click.option(
+    "--lr-patience",
+    default=None,
+    type=click.IntRange(0),
+    help="Halve the learning rate after this many epochs without a better "
+    "validation loss (0: constant)  [default: paper 0, rsolc 6]",
+)
+@overwrite_option(help="Replace an existing model.")
+@quiet_option(help="No per-epoch progress.")
+def train(
+    dataset: str,
+    arch: str,
+    output: str,
+    seed: int,
+    max_epochs: int,
+    patience: int | None,
+    batch_size: int,
+    learning_rate: float,
+    dropout: float,
+    activity_l2: float,
+    validation_fraction: float,
+    time_reversal: float | None,
+    fresh_noise: bool | None,
+    lr_patience: int | None,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
+    """Train a classifier on a dataset's training split (Keras, CPU).
+
+    \b
+    Example:
+      rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
+      rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
+    """
+    import dataclasses
+
+    from rsolc.ml.architectures import default_hyper
+    from rsolc.ml.training import export_model
+    from rsolc.ml.training import train as run_train
+
+    base = default_hyper(arch)
+    hyper = dataclasses.replace(
+        base,
+        learning_rate=learning_rate,
+        batch_size=batch_size,
+        max_epochs=max_epochs,
+        patience=base.patience if patience is None else patience,
+        dropout=dropout,
+        activity_l2=activity_l2,
+        validation_fraction=validation_fraction,
+        time_reversal=base.time_reversal if time_reversal is None else time_reversal,
+        fresh_noise=base.fresh_noise if fresh_noise is None else fresh_noise,
+        lr_patience=base.lr_patience if lr_patience is None else lr_patience,
+    )
+
+    def report(epoch: int, logs: dict[str, float]) -> None:
+        if not quiet:
+            click.echo(
+                f"epoch {epoch:4d}  loss {logs.get('loss', float('nan')):.4f}  "
+                f"acc {logs.get('accuracy', float('nan')):.4f}  "
+                f"val_loss {logs.get('val_loss', float('nan')):.4f}  "
+                f"val_acc {logs.get('val_accuracy', float('nan')):.4f}",
+                err=True,
+            )
+
+    result = run_train(
+        dataset, output, arch=arch, hyper=hyper, seed=seed, on_epoch=report, overwrite=overwrite
+    )
+    export_model(output)
+    click.echo(
+        f"wrote {output} ({result.epochs} epochs, best {result.best_epoch}, "
+        f"{result.seconds_per_epoch:.1f} s/epoch, best val_loss {result.best_val_loss:.4f})"
+    )
+
+
+@click.command("export-model")
+@click.argument("model", type=click.Path(dir_okay=False))
+def export_model_cmd(model: str) -> None:
+    """Write a model's weights for the C++ forward pass (MODEL.keras.npz).
+
+    \b
+    Example:
+      rsolc export-model models/paper.keras
+    """
+    from rsolc.ml.training import export_model
+
+    click.echo(f"wrote {export_model(model)}")
+
+
+@click.command()
+@click.argument("model", type=click.Path(dir_okay=False))
+@click.argument("dataset", type=click.Path(dir_okay=False))
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the results as JSON here (and a PNG beside it).",
+)
+@click.option(
+    "--gap-fraction",
+    default=0.2,
+    show_default=True,
+    type=click.FloatRange(0, 0.9),
+    help="Share of samples removed in random gaps for the robustness score.",
+)
+@seed_option()
+@click.option(
+    "--splits",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Also retrain on N random stratified splits and report mean +- std.",
+)
+@json_option()
+def evaluate(
+    model: str,
+    dataset: str,
+    output: str | None,
+    gap_fraction: float,
+    seed: int,
+    splits: int,
+    as_json: bool,
+) -> None:
+    """Score a model on a dataset's test split (paper Figs. 12 and 13).
+
+    With --splits N the model's architecture is also retrained, with its
+    settings, on N random stratified splits (slow: N trainings), and the
+    mean and standard deviation of their accuracies are reported.
+
+    \b
+    Example:
+      rsolc evaluate models/paper.keras data.h5 -o eval.json
+    """
+    from rsolc.fileio import atomic_output
+    from rsolc.ml.evaluation import evaluate as run_eval
+    from rsolc.ml.evaluation import plot_evaluation
+
+    result = run_eval(model, dataset, gap_fraction=gap_fraction, seed=seed)
+    if splits:
+        from rsolc.ml.evaluation import evaluate_splits
+
+        with click.progressbar(length=splits, label="retraining", file=sys.stderr) as bar:
+            result["resplits"] = evaluate_splits(
+                model, dataset, splits, seed=seed, on_split=lambda k, r: bar.update(1)
+            )
+    if output is not None:
+        with atomic_output(output) as tmp:
+            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        plot_evaluation(result, Path(output).with_suffix(".png"))
+    if as_json:
+        click.echo(json.dumps(result, indent=2))
+        return
+    click.echo(
+        f"{result['arch']} on {result['curves']} test curves: accuracy "
+        f"{100 * result['accuracy']:.1f} % ({100 * result['with_gaps']['accuracy']:.1f} % "
+        f"with {100 * gap_fraction:.0f} % of samples in gaps)"
+    )
+    names = result["class_order"]
+    click.echo(
+        "confusion (rows: true, columns: predicted): " + " ".join(f"{n[:5]:>6}" for n in names)
+    )
+    for n, row in zip(names, result["confusion"], strict=True):
+        click.echo(f"  {n:<13}" + " ".join(f"{v:6.2f}" for v in row))
+    snr = result["inactive_by_peak_snr"]
+    click.echo(
+        "inactive by peak SNR: "
+        + ", ".join(f"{k} {100 * v['accuracy']:.0f} %" for k, v in snr.items() if v["curves"])
+    )
+    if splits:
+        rs = result["resplits"]
+        click.echo(
+            f"{splits} random splits: accuracy {100 * rs['accuracy_mean']:.1f} "
+            f"+- {100 * rs['accuracy_std']:.1f} %"
+        )
+    if output is not None:
+        click.echo(f"wrote {output} and {Path(output).with_suffix('.png')}")
+
+
+@click.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option(
+    "--model",
+    "-m",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="A model trained by rsolc train (default: the shipped one).",
+)
+@json_option()
+def classify(files: tuple[str, ...], model: str | None, as_json: bool) -> None:
+    """Classify recorded light curves: accelerating, inactive, stabilizing, tumbling.
+
+    FILES are plain CSVs (columns time, ISO-8601 UTC or seconds, and counts)
+    or ECSV recordings written by rsolc (which carry the geometry the
+    rsolc network also uses).
+
+    \b
+    Example:
+      rsolc classify curve.ecsv other.csv --json
+    """
+    import numpy as np
+
+    from rsolc.dataset.recording import read_recording
+    from rsolc.ml.classifier import candidate_classifiers, select_classifier
+
+    chosen = candidate_classifiers(model)
+    rows: list[dict[str, Any]] = []
+    for f in files:
+        rec = read_recording(f, min_samples=min(c.preprocessing.min_samples for c in chosen))
+        clf = select_classifier(rec, chosen)
+        p = clf.probabilities(clf.prepare_recording(rec))[0]
+        rows.append(
+            {
+                "file": f,
+                "class": clf.class_names[int(np.argmax(p))],
+                "probabilities": {n: float(v) for n, v in zip(clf.class_names, p, strict=True)},
+                "model": str(clf.path),
+            }
+        )
+    if as_json:
+        click.echo(json.dumps(rows, indent=2))
+        return
+    names = chosen[0].class_names
+    click.echo(f"{'file':<40} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in names) + "  model")
+    for r in rows:
+        click.echo(
+            f"{r['file']:<40} {r['class']:<13}"
+            + "".join(f"{r['probabilities'][n]:>13.3f}" for n in names)
+            + f"  {Path(r['model']).name}"
+        )

@@ -1,0 +1,1 @@
+"""Fitting: particle-swarm seeding, PRAXIS refinement and the BRDF fit."""

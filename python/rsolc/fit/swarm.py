@@ -1,0 +1,87 @@
+"""Particle-swarm seeding (PySwarms' GlobalBestPSO) shared by every fit.
+
+The objective takes the whole swarm, shape (P, D), and returns (P,) costs, so
+a fit evaluates every particle in one engine call per iteration. The swarm's
+random numbers are keyed by (seed, run, stream) through rsolc.rng.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc.errors import InputError
+from rsolc.rng import seeded_global_numpy
+
+F64 = NDArray[np.float64]
+
+#: PySwarms sets the root logger to INFO and writes report.log unless LOG_CFG
+#: names a logging configuration before it is imported.
+_LOG_CFG = Path(__file__).resolve().parents[1] / "pyswarms_logging.yaml"
+
+
+@dataclass(frozen=True)
+class SwarmSettings:
+    """The swarm: size, iterations and the PSO coefficients (paper Sect. 5.3)."""
+
+    particles: int = 1000
+    iterations: int = 100
+    c1: float = 0.5
+    c2: float = 0.3
+    w: float = 0.9
+
+    def __post_init__(self) -> None:
+        if self.particles < 2 or self.iterations < 1:
+            raise InputError("need at least 2 particles and 1 iteration")
+
+
+def import_pyswarms() -> object:
+    """PySwarms, imported quietly (no root-logger change, no report.log)."""
+    os.environ.setdefault("LOG_CFG", str(_LOG_CFG))
+    import pyswarms
+
+    return pyswarms
+
+
+def run_swarm(
+    objective: Callable[[F64], F64],
+    lower: F64,
+    upper: F64,
+    settings: SwarmSettings,
+    *,
+    seed: int,
+    run: int,
+    stream: str,
+) -> tuple[float, F64]:
+    """Minimise ``objective`` over the box [lower, upper] with a global-best swarm.
+
+    Parameters
+    ----------
+    objective : callable
+        Costs of a whole swarm: (P, D) -> (P,).
+    lower, upper : ndarray (D,)
+        The box, in the search space the objective takes.
+    settings : SwarmSettings
+    seed, run : int
+        The random-number key; ``stream`` names the fit (e.g. ``"brdf-pso"``).
+
+    Returns
+    -------
+    (float, ndarray)
+        The best cost and the best position.
+    """
+    pyswarms: object = import_pyswarms()
+    with seeded_global_numpy(seed, run, stream):
+        optimizer = pyswarms.single.GlobalBestPSO(  # type: ignore[attr-defined]
+            n_particles=settings.particles,
+            dimensions=int(np.asarray(lower).size),
+            options={"c1": settings.c1, "c2": settings.c2, "w": settings.w},
+            bounds=(lower, upper),
+        )
+        cost, best = optimizer.optimize(objective, iters=settings.iterations, verbose=False)
+    return float(cost), np.asarray(best, dtype=np.float64)

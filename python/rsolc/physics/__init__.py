@@ -1,0 +1,38 @@
+"""Optional physics beyond the paper: the effect registry and one module per effect.
+
+Each effect module registers its :class:`~rsolc.physics.registry.Effect` when
+imported; this package imports them all, so ``known_effects()`` sees every
+one. No effect is registered yet (issue 11 adds them); the registry, the
+parsing and the round trip through configurations, datasets and recordings
+are in place and tested.
+"""
+
+from __future__ import annotations
+
+from rsolc.physics.registry import (
+    STAGES,
+    Effect,
+    EffectSetting,
+    Parameter,
+    effects_from_json,
+    effects_to_json,
+    get_effect,
+    known_effects,
+    parse_effects,
+    register,
+    registered,
+)
+
+__all__ = [
+    "STAGES",
+    "Effect",
+    "EffectSetting",
+    "Parameter",
+    "effects_from_json",
+    "effects_to_json",
+    "get_effect",
+    "known_effects",
+    "parse_effects",
+    "register",
+    "registered",
+]

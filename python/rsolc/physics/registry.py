@@ -1,0 +1,249 @@
+"""The registry of optional physical effects (docs/architecture.md, "Where an effect plugs in").
+
+An :class:`Effect` declares its name, the pipeline stage it acts on, its
+parameters (default, bounds, unit, whether a fit may free it) and the hook it
+provides to that stage. :func:`rsolc.pipeline.simulate_curves` applies the
+effects a configuration names, in the order given, each at its stage. With no
+effect switched on the pipeline is the paper's physics, bit for bit.
+
+A configuration names effects as :class:`EffectSetting` values, written on the
+command line (``--physics``) as a comma-separated list of effects, each
+optionally followed by ``:name=value`` parameter settings::
+
+    scintillation,time_offset:offset_s=0.1
+    earth_shadow:h_atm_km=40:grazing_scale=2
+
+Parameters not given take their defaults. Settings are stored as JSON (key
+``effects``) in dataset attributes, ECSV metadata and the simulation config:
+``[{"name": ..., "params": {...}}, ...]`` with every parameter written out.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from rsolc.errors import InputError
+
+#: The pipeline's stages, in the order they run (rsolc.pipeline).
+STAGES: tuple[str, ...] = ("geometry", "attitude", "reflectance", "radiometry", "noise")
+
+#: A stage hook: takes the stage's typed state and the context, returns the new state.
+Hook = Callable[[Any, Any], Any]
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter of an effect.
+
+    Attributes
+    ----------
+    name : str
+        Name with its unit where it could be doubted (``offset_s``, ``h_atm_km``).
+    default : float
+        Value when the setting does not give one.
+    lower, upper : float
+        Bounds (inclusive), also the box a fit searches.
+    unit : str
+        Unit for humans ("" for dimensionless).
+    free : bool
+        Whether a fit (fit-curve, diagnose) may free it.
+    doc : str
+        One line: what it is.
+    """
+
+    name: str
+    default: float
+    lower: float
+    upper: float
+    unit: str = ""
+    free: bool = True
+    doc: str = ""
+
+    def __post_init__(self) -> None:
+        if not (self.lower <= self.default <= self.upper):
+            raise ValueError(
+                f"parameter {self.name}: default {self.default} "
+                f"outside [{self.lower}, {self.upper}]"
+            )
+
+
+@dataclass(frozen=True)
+class Effect:
+    """An optional physical effect: where it acts and how.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (lower case, underscores).
+    stage : str
+        One of :data:`STAGES`.
+    hook : callable
+        ``hook(state, context) -> state`` for its stage; ``context.params``
+        holds the effect's parameter values (see rsolc.pipeline.StageContext
+        and the stage state types there).
+    parameters : tuple of Parameter
+    doc : str
+        What the effect models (one paragraph; docs/physics.md has the equation).
+    signature : str
+        How the effect shows in the residuals of a fit without it (for diagnose).
+    """
+
+    name: str
+    stage: str
+    hook: Hook
+    parameters: tuple[Parameter, ...] = ()
+    doc: str = ""
+    signature: str = ""
+
+    def __post_init__(self) -> None:
+        if self.stage not in STAGES:
+            raise ValueError(f"effect {self.name}: stage {self.stage!r} is not one of {STAGES}")
+        names = [p.name for p in self.parameters]
+        if len(set(names)) != len(names):
+            raise ValueError(f"effect {self.name}: duplicate parameter names {names}")
+
+    def parameter(self, name: str) -> Parameter:
+        """The parameter called ``name`` (InputError listing the known ones)."""
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        known = ", ".join(p.name for p in self.parameters) or "none"
+        raise InputError(f"effect {self.name}: unknown parameter {name!r}; its parameters: {known}")
+
+    def setting(self, **values: float) -> EffectSetting:
+        """A validated setting of this effect (defaults for what is not given)."""
+        params: dict[str, float] = {p.name: p.default for p in self.parameters}
+        for key, raw in values.items():
+            p = self.parameter(key)
+            try:
+                value = float(raw)
+            except (TypeError, ValueError):
+                raise InputError(f"effect {self.name}: {key} = {raw!r} is not a number") from None
+            if not (math.isfinite(value) and p.lower <= value <= p.upper):
+                raise InputError(
+                    f"effect {self.name}: {key} = {raw!r} is outside "
+                    f"[{p.lower:g}, {p.upper:g}]{' ' + p.unit if p.unit else ''}"
+                )
+            params[key] = value
+        return EffectSetting(self.name, tuple(params.items()))
+
+
+@dataclass(frozen=True)
+class EffectSetting:
+    """An effect switched on, with every parameter's value (hashable, frozen)."""
+
+    name: str
+    params: tuple[tuple[str, float], ...] = field(default=())
+
+    @property
+    def values(self) -> dict[str, float]:
+        """The parameter values by name."""
+        return dict(self.params)
+
+    def as_dict(self) -> dict[str, Any]:
+        """``{"name": ..., "params": {...}}`` (the stored form)."""
+        return {"name": self.name, "params": self.values}
+
+    def __str__(self) -> str:
+        return ":".join([self.name, *(f"{k}={v:.17g}" for k, v in self.params)])
+
+
+_REGISTRY: dict[str, Effect] = {}
+
+
+def _load_effects() -> None:
+    # The effect modules register themselves on import (rsolc.physics imports them).
+    import rsolc.physics  # noqa: F401
+
+
+def register(effect: Effect) -> Effect:
+    """Add an effect to the registry (a name may be registered once)."""
+    if effect.name in _REGISTRY:
+        raise ValueError(f"effect {effect.name!r} is already registered")
+    _REGISTRY[effect.name] = effect
+    return effect
+
+
+@contextlib.contextmanager
+def registered(effect: Effect) -> Iterator[Effect]:
+    """Register ``effect`` for the duration of a block (tests, experiments)."""
+    register(effect)
+    try:
+        yield effect
+    finally:
+        _REGISTRY.pop(effect.name, None)
+
+
+def known_effects() -> dict[str, Effect]:
+    """Every registered effect by name, in registration order."""
+    _load_effects()
+    return dict(_REGISTRY)
+
+
+def get_effect(name: str) -> Effect:
+    """The effect called ``name``; an unknown name is an InputError listing the known ones."""
+    known = known_effects()
+    if name not in known:
+        listed = ", ".join(known) if known else "none are registered yet"
+        raise InputError(f"unknown effect {name!r}; known effects: {listed}")
+    return known[name]
+
+
+def parse_effects(text: str | None) -> tuple[EffectSetting, ...]:
+    """Settings from the command-line syntax ``name[:param=value...][,name...]``.
+
+    An empty or missing text is no effect. Each effect may be named once.
+    """
+    if text is None or not text.strip():
+        return ()
+    out: list[EffectSetting] = []
+    for item in text.split(","):
+        name, *assignments = (part.strip() for part in item.strip().split(":"))
+        if not name:
+            raise InputError(f"--physics {text!r}: empty effect name")
+        values: dict[str, str] = {}
+        for a in assignments:
+            key, sep, value = a.partition("=")
+            if not sep or not key.strip():
+                raise InputError(
+                    f"--physics {text!r}: {a!r} is not PARAMETER=VALUE "
+                    "(syntax: name[:param=value...][,name...])"
+                )
+            values[key.strip()] = value.strip()
+        out.append(get_effect(name).setting(**values))  # type: ignore[arg-type]
+    return check_unique(out)
+
+
+def check_unique(settings: Sequence[EffectSetting]) -> tuple[EffectSetting, ...]:
+    """The settings as a tuple; an effect named twice is an InputError."""
+    names = [s.name for s in settings]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"effect {', '.join(twice)} is switched on more than once")
+    return tuple(settings)
+
+
+def effects_to_json(settings: Sequence[EffectSetting]) -> list[dict[str, Any]]:
+    """The stored form: a list of ``{"name", "params"}``."""
+    return [s.as_dict() for s in settings]
+
+
+def effects_from_json(items: Any, *, where: str = "effects") -> tuple[EffectSetting, ...]:
+    """Inverse of :func:`effects_to_json`, validated against the registry."""
+    if items is None:
+        return ()
+    if not isinstance(items, Sequence) or isinstance(items, (str, bytes)):
+        raise InputError(f"{where}: expected a list of {{name, params}}, got {items!r}")
+    out: list[EffectSetting] = []
+    for item in items:
+        if not isinstance(item, Mapping) or not isinstance(item.get("name"), str):
+            raise InputError(f"{where}: each effect needs a name, got {item!r}")
+        params = item.get("params", {})
+        if not isinstance(params, Mapping):
+            raise InputError(f"{where}: params of {item['name']!r} must be a mapping")
+        out.append(get_effect(item["name"]).setting(**params))
+    return check_unique(out)

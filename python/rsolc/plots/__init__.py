@@ -1,0 +1,1 @@
+"""Figures (PNG or PDF by the output's suffix), written atomically."""

@@ -1,0 +1,116 @@
+"""A satellite model: a facet mesh and the material table its faces name."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc import _core
+from rsolc.errors import InputError
+from rsolc.reflectance.materials import MaterialTable, load_material_table
+
+
+@dataclass(frozen=True)
+class SatelliteModel:
+    """Facets in the mesh (body) frame, SI units, and their materials.
+
+    Attributes
+    ----------
+    normals : ndarray, shape (F, 3)
+        Outward unit normals.
+    areas : ndarray, shape (F,)
+        Facet areas, m^2.
+    centroids : ndarray, shape (F, 3)
+        Facet centroids, m.
+    material_index : ndarray of int32, shape (F,)
+        Row of each facet's material in ``materials``.
+    materials : MaterialTable
+    dropped_faces : int
+        Zero-area faces removed while loading.
+    """
+
+    name: str
+    normals: NDArray[np.float64]
+    areas: NDArray[np.float64]
+    centroids: NDArray[np.float64]
+    material_index: NDArray[np.int32]
+    materials: MaterialTable
+    dropped_faces: int
+
+    @property
+    def n_facets(self) -> int:
+        """Number of facets."""
+        return int(self.areas.shape[0])
+
+    def reflect(
+        self, sun: NDArray[np.float64], observer: NDArray[np.float64], threads: int = 0
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The light-curve kernel (Eq. 9, 12–14) for mesh-frame unit vectors
+        of shape (N, 3) or (P, N, 3): intensity (m^2 sr^-1), the visible-
+        illuminated area per material and the projected area."""
+        return _core.reflected_intensity(
+            self.normals,
+            self.areas,
+            self.material_index,
+            self.materials.parameters(),
+            sun,
+            observer,
+            threads,
+        )
+
+    def area_by_material(self) -> dict[str, float]:
+        """Total facet area of each material, m^2."""
+        sums = np.bincount(
+            self.material_index, weights=self.areas, minlength=len(self.materials.names)
+        )
+        return {name: float(a) for name, a in zip(self.materials.names, sums, strict=True)}
+
+
+def load_satellite(
+    mesh: str | Path,
+    materials: str | Path | MaterialTable,
+    *,
+    scale: float = 1.0,
+    default_material: str | None = None,
+) -> SatelliteModel:
+    """Load a mesh (any format assimp reads) and match it to a material table.
+
+    Parameters
+    ----------
+    mesh : str or Path
+        OBJ (with ``usemtl``), STL, PLY, glTF, ...
+    materials : str, Path or MaterialTable
+        The material table, or its TOML file.
+    scale : float
+        File units to metres (0.001 for a mesh in millimetres).
+    default_material : str, optional
+        Material for faces without one (STL, PLY).
+
+    Returns
+    -------
+    SatelliteModel
+    """
+    table = materials if isinstance(materials, MaterialTable) else load_material_table(materials)
+    path = Path(mesh)
+    if not path.is_file():
+        raise InputError("mesh file not found", path=path)
+    if default_material is not None:
+        table.index(default_material)
+    try:
+        raw = _core.load_mesh(str(path), list(table.names), scale, default_material or "")
+    except _core.MeshError as exc:
+        # The engine's message starts with the path already.
+        message = str(exc).removeprefix(f"{path}: ")
+        raise InputError(message, path=path) from None
+    return SatelliteModel(
+        name=path.stem,
+        normals=raw["normals"],
+        areas=raw["areas"],
+        centroids=raw["centroids"],
+        material_index=raw["material_index"],
+        materials=table,
+        dropped_faces=int(raw["dropped_faces"]),
+    )
