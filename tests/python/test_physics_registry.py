@@ -274,3 +274,18 @@ def test_effect_declarations_are_checked() -> None:
     ):
         pass
     assert "test_noise" not in known_effects()
+
+
+def test_cli_unknown_effect_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    out = tmp_path / "d.h5"
+    cmd = [sys.executable, "-m", "rsolc_cli.main", "simulate", "-n", "4", "-o", str(out)]
+    run = subprocess.run(
+        [*cmd, "--physics", "no_such_effect"], capture_output=True, text=True, check=False
+    )
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "unknown effect 'no_such_effect'; known effects:" in lines[0]
+    assert not out.exists()

@@ -12,12 +12,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.errors import InputError
+
+if TYPE_CHECKING:
+    from rsolc.dataset.store import Dataset
 
 F64 = NDArray[np.float64]
 
@@ -54,12 +57,12 @@ class Preprocessing:
         return tuple(c for c in self.channels if c in _SOURCES)
 
     def dataset_series(
-        self, data: Mapping[str, Any], idx: NDArray[np.int64] | slice = slice(None)
+        self, data: Dataset, idx: NDArray[np.int64] | slice = slice(None)
     ) -> dict[str, F64]:
         """The per-sample series of curves ``idx`` of a dataset that the
         ancillary channels are computed from (``prepare``'s ``series``)."""
         return {
-            _SOURCES[c]: np.asarray(data[f"series/{_SOURCES[c]}"][idx], dtype=np.float64)
+            _SOURCES[c]: np.asarray(data.series(_SOURCES[c])[idx], dtype=np.float64)
             for c in self.ancillary
         }
 
