@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from rsolc_cli.options import json_option, materials_option, seed_option
+from rsolc_cli.options import MAX_WORKERS, json_option, materials_option, number, seed_option
 
 
 @click.command()
@@ -28,7 +28,7 @@ from rsolc_cli.options import json_option, materials_option, seed_option
     show_default=True,
     help="Where the dataset, figures and recording go.",
 )
-@click.option("--workers", default=2, show_default=True, type=click.IntRange(1))
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(1, MAX_WORKERS))
 @click.option(
     "--cache-dir",
     type=click.Path(file_okay=False),
@@ -50,6 +50,12 @@ def demo(
     Example:
       rsolc demo --curves 40 --seed 0 --out out/demo
     """
+    from rsolc.fileio import check_output_dir
+    from rsolc.vocabulary import CLASS_NAMES
+
+    # What the main job writes in --out, always replaced: checked before the work.
+    files = ("demo.h5", "dataset.png", "curve_0.ecsv", *(f"curve_{c}.png" for c in CLASS_NAMES))
+    check_output_dir(out_dir, files=files)
     from rsolc.demo import run_demo
 
     say = None if as_json else (lambda msg: click.echo(msg, err=True))
@@ -87,7 +93,7 @@ def demo(
     "--scale",
     default=1.0,
     show_default=True,
-    type=float,
+    type=number(1e-9, 1e3),
     help="File units to metres (0.001 for millimetres).",
 )
 @click.option(

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import click
 
 from rsolc_cli.options import (
+    MAX_COUNT,
     json_option,
     overwrite_option,
     quiet_option,
@@ -20,6 +21,21 @@ from rsolc_cli.options import (
 if TYPE_CHECKING:
     from rsolc.fit.brdf import FitBounds, FitResult, FitSettings
     from rsolc.reflectance.measurements import BrdfMeasurements
+
+
+#: The widest search box --bound may ask for, per parameter: the values a
+#: material table accepts (rsolc.reflectance.materials), so that every fit
+#: stays finite and its JSON loads as a material.
+BOUND_LIMITS: dict[str, tuple[float, float]] = {
+    "n": (0.0, 1e3),
+    "k": (0.0, 1e3),
+    "sigma": (0.0, 1e3),
+    "psi": (0.0, 1e3),
+    "omega": (0.0, 1e3),
+    "B": (0.0, 1e6),
+    "rho_d": (0.0, 1e3),
+    "rho_v": (0.0, 1e3),
+}
 
 
 def _parse_bound(text: str) -> tuple[str, float, float]:
@@ -36,6 +52,12 @@ def _parse_bound(text: str) -> tuple[str, float, float]:
     if name not in PARAMETER_NAMES:
         raise InputError(
             f"--bound {text!r}: unknown parameter; expected one of {', '.join(PARAMETER_NAMES)}"
+        )
+    least, most = BOUND_LIMITS[name]
+    if lo < least or hi > most:
+        raise InputError(
+            f"--bound {text!r}: bounds of {name} must lie in [{least:g}, {most:g}] "
+            "(the values a material table accepts)"
         )
     return name, lo, hi
 
@@ -91,7 +113,7 @@ def _parse_bound(text: str) -> tuple[str, float, float]:
     "--runs",
     default=1,
     show_default=True,
-    type=click.IntRange(1),
+    type=click.IntRange(1, MAX_COUNT),
     help="Independent swarms (paper Fig. 5); the best is kept.",
 )
 @click.option(
@@ -134,14 +156,11 @@ def fit_brdf(
       rsolc fit-brdf data/brdf/synthetic_aluminum.csv -o aluminum.json --seed 1
       rsolc fit-brdf scan.txt --format lumos --drop-bad --runs 20 --runs-plot runs.png
     """
-    from rsolc.fileio import atomic_output, check_new_output, check_plot_suffix
+    _check_outputs(measurements, output, runs_plot, overwrite)
+    from rsolc.fileio import atomic_output
     from rsolc.fit.brdf import FitSettings, best_run
     from rsolc.reflectance.measurements import read_measurements
 
-    if output is not None:
-        check_new_output(output, overwrite)
-    if runs_plot is not None:
-        check_plot_suffix(runs_plot)
     bounds = _bounds(bounds_name, bound_overrides)
     meas = read_measurements(measurements, fmt=fmt, drop_bad=drop_bad)
     settings = FitSettings(
@@ -160,15 +179,16 @@ def fit_brdf(
     doc["dropped_rows"] = meas.dropped
     if runs > 1:
         doc["runs"] = [{**r.to_json(), "settings": None} for r in results]
+    text = _finite_json(doc, measurements)
     if output is not None:
         with atomic_output(output) as tmp:
-            tmp.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+            tmp.write_text(text + "\n", encoding="utf-8")
     if runs_plot is not None:
         from rsolc.plots.brdf import plot_fit_runs
 
         plot_fit_runs(results, runs_plot, title=f"{Path(measurements).name}: {runs} runs")
     if as_json:
-        click.echo(json.dumps(doc, indent=2))
+        click.echo(text)
         return
     click.echo(
         f"Beard–Maxwell fit of {measurements}: {best.n_measurements} measurements, "
@@ -178,6 +198,33 @@ def fit_brdf(
     for written in (output, runs_plot):
         if written is not None:
             click.echo(f"wrote {written}")
+
+
+def _check_outputs(
+    measurements: str, output: str | None, runs_plot: str | None, overwrite: bool
+) -> None:
+    """Both outputs are writable, new (or --overwrite), distinct and not the input."""
+    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+
+    check_distinct_outputs(output, runs_plot)
+    for path in (output, runs_plot):
+        if path is not None:
+            check_output(path, overwrite=overwrite, inputs=(measurements,))
+    if runs_plot is not None:
+        check_plot_suffix(runs_plot)
+
+
+def _finite_json(doc: dict[str, object], measurements: str) -> str:
+    """The result as JSON; a NaN or infinite value is an error, not ``NaN`` in a file."""
+    from rsolc.errors import InputError
+
+    try:
+        return json.dumps(doc, indent=2, allow_nan=False)
+    except ValueError:
+        raise InputError(
+            "the fit gave NaN or infinite values (measurements or weights too extreme?)",
+            path=measurements,
+        ) from None
 
 
 def _fit_runs(

@@ -9,7 +9,14 @@ from typing import Any
 
 import click
 
-from rsolc_cli.options import json_option, overwrite_option, quiet_option, seed_option
+from rsolc_cli.options import (
+    count,
+    json_option,
+    number,
+    overwrite_option,
+    quiet_option,
+    seed_option,
+)
 
 
 @click.command()
@@ -34,42 +41,42 @@ from rsolc_cli.options import json_option, overwrite_option, quiet_option, seed_
     "max_epochs",
     default=400,
     show_default=True,
-    type=click.IntRange(1),
+    type=count(1),
     help="Most epochs (early stopping usually ends sooner).",
 )
 @click.option(
     "--patience",
     default=None,
-    type=click.IntRange(1),
+    type=count(1),
     help="Early-stopping patience on the validation loss, epochs  [default: paper 45, rsolc 20]",
 )
-@click.option("--batch-size", default=32, show_default=True, type=click.IntRange(1))
-@click.option("--learning-rate", default=1e-3, show_default=True, type=click.FloatRange(min=0))
+@click.option("--batch-size", default=32, show_default=True, type=count(1, 65536))
+@click.option("--learning-rate", default=1e-3, show_default=True, type=number(0, 10, min_open=True))
 @click.option(
     "--dropout",
     default=0.6,
     show_default=True,
-    type=click.FloatRange(0, 0.95),
+    type=number(0, 0.95),
     help="Dropout of the two dense layers (paper arch; the rsolc head uses 0.3).",
 )
 @click.option(
     "--activity-l2",
     default=1e-5,
     show_default=True,
-    type=click.FloatRange(min=0),
+    type=number(0, 1),
     help="L2 activity regularisation of the convolutions (paper arch).",
 )
 @click.option(
     "--validation-fraction",
     default=0.1,
     show_default=True,
-    type=click.FloatRange(0.01, 0.5),
+    type=number(0.01, 0.5),
     help="Share of the training split held out for early stopping.",
 )
 @click.option(
     "--time-reversal",
     default=None,
-    type=click.FloatRange(0.0, 1.0),
+    type=number(0.0, 1.0),
     help="Share of training curves played backwards each epoch (accelerating and "
     "stabilizing swap)  [default: paper 0, rsolc 0.5]",
 )
@@ -82,7 +89,7 @@ from rsolc_cli.options import json_option, overwrite_option, quiet_option, seed_
 @click.option(
     "--lr-patience",
     default=None,
-    type=click.IntRange(0),
+    type=count(0),
     help="Halve the learning rate after this many epochs without a better "
     "validation loss (0: constant)  [default: paper 0, rsolc 6]",
 )
@@ -113,6 +120,11 @@ def train(
       rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
       rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
     """
+    from rsolc.fileio import check_output
+
+    for path in _model_files(output):
+        check_output(path, overwrite=overwrite, inputs=(dataset,))
+
     import dataclasses
 
     from rsolc.ml.architectures import default_hyper
@@ -163,6 +175,10 @@ def export_model_cmd(model: str) -> None:
     Example:
       rsolc export-model models/paper.keras
     """
+    from rsolc.fileio import check_output
+
+    # The weights are derived from MODEL and always replaced; checked first.
+    check_output(_model_files(model)[2], overwrite=True, inputs=(model,))
     from rsolc.ml.training import export_model
 
     click.echo(f"wrote {export_model(model)}")
@@ -182,15 +198,16 @@ def export_model_cmd(model: str) -> None:
     "--gap-fraction",
     default=0.2,
     show_default=True,
-    type=click.FloatRange(0, 0.9),
+    type=number(0, 0.9),
     help="Share of samples removed in random gaps for the robustness score.",
 )
 @seed_option()
+@overwrite_option(help="Replace existing results.")
 @click.option(
     "--splits",
     default=0,
     show_default=True,
-    type=click.IntRange(0),
+    type=count(0, 1000),
     help="Also retrain on N random stratified splits and report mean +- std.",
 )
 @json_option()
@@ -200,6 +217,7 @@ def evaluate(
     output: str | None,
     gap_fraction: float,
     seed: int,
+    overwrite: bool,
     splits: int,
     as_json: bool,
 ) -> None:
@@ -213,6 +231,8 @@ def evaluate(
     Example:
       rsolc evaluate models/paper.keras data.h5 -o eval.json
     """
+    if output is not None:
+        _check_evaluation_outputs(model, dataset, output, overwrite)
     from rsolc.fileio import atomic_output
     from rsolc.ml.evaluation import evaluate as run_eval
     from rsolc.ml.evaluation import plot_evaluation
@@ -226,7 +246,7 @@ def evaluate(
                 model, dataset, splits, seed=seed, on_split=lambda k, r: bar.update(1)
             )
     if output is not None:
-        with atomic_output(output) as tmp:
+        with atomic_output(output, overwrite=overwrite) as tmp:
             tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
         plot_evaluation(result, Path(output).with_suffix(".png"))
     if as_json:
@@ -256,6 +276,22 @@ def evaluate(
         )
     if output is not None:
         click.echo(f"wrote {output} and {Path(output).with_suffix('.png')}")
+
+
+def _model_files(model: str) -> tuple[Path, ...]:
+    """A model file and the two that travel with it (.keras.json, .keras.npz)."""
+    p = Path(model)
+    return (p, p.with_name(p.name + ".json"), p.with_name(p.name + ".npz"))
+
+
+def _check_evaluation_outputs(model: str, dataset: str, output: str, overwrite: bool) -> None:
+    """The JSON and the PNG beside it: new (or --overwrite), distinct, none of the inputs."""
+    from rsolc.fileio import check_distinct_outputs, check_output
+
+    figure = Path(output).with_suffix(".png")
+    check_distinct_outputs(output, figure)
+    for path in (output, figure):
+        check_output(path, overwrite=overwrite, inputs=(*_model_files(model), dataset))
 
 
 @click.command()

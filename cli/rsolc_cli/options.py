@@ -7,6 +7,7 @@ module level, so ``rsolc --help`` stays instant.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -23,6 +24,46 @@ PHYSICS_HELP = (
 )
 
 
+#: Largest seed (the dataset stores it as a 64-bit integer).
+MAX_SEED = 2**63 - 1
+#: Most local worker processes.
+MAX_WORKERS = 256
+#: Largest count-like option (epochs, iterations, particles, runs...).
+MAX_COUNT = 1_000_000
+
+
+class FiniteFloatRange(click.FloatRange):
+    """A float option that must be finite (no nan, inf) and within its range.
+
+    ``click.FloatRange`` lets nan through every bound and inf through a lower
+    one; this refuses both with click's one-line "Invalid value" message.
+    """
+
+    name = "float range"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> Any:
+        number = click.FLOAT.convert(value, param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r} is not a finite number.", param, ctx)
+        return super().convert(number, param, ctx)
+
+
+def number(
+    min: float | None = None,
+    max: float | None = None,
+    *,
+    min_open: bool = False,
+    max_open: bool = False,
+) -> FiniteFloatRange:
+    """The type of a float option: finite and within [min, max] (ends optionally open)."""
+    return FiniteFloatRange(min, max, min_open=min_open, max_open=max_open)
+
+
+def count(min: int = 0, max: int = MAX_COUNT) -> click.IntRange:
+    """The type of an integer option: within [min, max]."""
+    return click.IntRange(min, max)
+
+
 def json_option(help: str = "Print the results as JSON.") -> Callable[[FC], FC]:
     """``--json`` (flag, parameter ``as_json``)."""
     return click.option("--json", "as_json", is_flag=True, help=help)
@@ -30,7 +71,9 @@ def json_option(help: str = "Print the results as JSON.") -> Callable[[FC], FC]:
 
 def seed_option(help: str | None = None) -> Callable[[FC], FC]:
     """``--seed`` (integer >= 0, default 0)."""
-    return click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help=help)
+    return click.option(
+        "--seed", default=0, show_default=True, type=click.IntRange(0, MAX_SEED), help=help
+    )
 
 
 def overwrite_option(help: str = "Replace an existing output.") -> Callable[[FC], FC]:
@@ -78,11 +121,21 @@ def site_option(
 def swarm_options(f: FC) -> FC:
     """The particle-swarm settings ``--particles --iterations --c1 --c2 --w``."""
     options = (
-        click.option("--particles", default=1000, show_default=True, type=click.IntRange(2)),
-        click.option("--iterations", default=100, show_default=True, type=click.IntRange(1)),
-        click.option("--c1", default=0.5, show_default=True, help="PSO cognitive parameter."),
-        click.option("--c2", default=0.3, show_default=True, help="PSO social parameter."),
-        click.option("--w", default=0.9, show_default=True, help="PSO inertia weight."),
+        click.option("--particles", default=1000, show_default=True, type=count(2)),
+        click.option("--iterations", default=100, show_default=True, type=count(1)),
+        click.option(
+            "--c1",
+            default=0.5,
+            show_default=True,
+            type=number(0, 10),
+            help="PSO cognitive parameter.",
+        ),
+        click.option(
+            "--c2", default=0.3, show_default=True, type=number(0, 10), help="PSO social parameter."
+        ),
+        click.option(
+            "--w", default=0.9, show_default=True, type=number(0, 2), help="PSO inertia weight."
+        ),
     )
     # Applied last first, so that --help lists them in the order above.
     for option in reversed(options):

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from rsolc_cli.options import number, overwrite_option
+
 
 @click.group()
 def plot() -> None:
@@ -17,12 +19,21 @@ def plot() -> None:
     """
 
 
+def check_figure(output: str, overwrite: bool, *inputs: str | None) -> None:
+    """A figure's output, before the work: .png or .pdf, new (or --overwrite),
+    a regular file in a writable directory, none of the inputs."""
+    from rsolc.fileio import check_output, check_plot_suffix
+
+    check_output(output, overwrite=overwrite, inputs=inputs)
+    check_plot_suffix(output)
+
+
 @plot.command("brdf")
 @click.argument("material", type=click.Path(dir_okay=False))
 @click.option(
     "--theta-i",
     "theta_i",
-    type=float,
+    type=number(),
     multiple=True,
     required=True,
     help="Incidence zenith angle in degrees (repeatable).",
@@ -37,8 +48,14 @@ def plot() -> None:
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), default="brdf.png", show_default=True
 )
+@overwrite_option(help="Replace an existing figure.")
 def plot_brdf_cmd(
-    material: str, theta_i: tuple[float, ...], data: str | None, drop_bad: bool, output: str
+    material: str,
+    theta_i: tuple[float, ...],
+    data: str | None,
+    drop_bad: bool,
+    output: str,
+    overwrite: bool,
 ) -> None:
     """Render a fitted material's BRDF over viewing directions (paper Fig. 6).
 
@@ -49,6 +66,7 @@ def plot_brdf_cmd(
       rsolc plot brdf aluminum.json --theta-i 10 --theta-i 50 \\
           --data data/brdf/synthetic_aluminum.csv -o aluminum.png
     """
+    check_figure(output, overwrite, material, data)
     from rsolc.plots.brdf import plot_brdf
     from rsolc.reflectance.materials import read_material_json
     from rsolc.reflectance.measurements import read_measurements
@@ -72,7 +90,8 @@ def plot_brdf_cmd(
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), default="curve.png", show_default=True
 )
-def plot_curve_cmd(file: str, index: int, output: str) -> None:
+@overwrite_option(help="Replace an existing figure.")
+def plot_curve_cmd(file: str, index: int, output: str, overwrite: bool) -> None:
     """Draw one curve as the paper's Figs. 7-10 (dataset HDF5 or ECSV recording).
 
     \b
@@ -80,6 +99,7 @@ def plot_curve_cmd(file: str, index: int, output: str) -> None:
       rsolc plot curve data.h5 --index 3 -o curve3.png
       rsolc plot curve recording.ecsv -o rec.pdf
     """
+    check_figure(output, overwrite, file)
     from rsolc.dataset.store import load_curve
     from rsolc.plots.curves import plot_curve
 
@@ -92,13 +112,15 @@ def plot_curve_cmd(file: str, index: int, output: str) -> None:
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), default="dataset.png", show_default=True
 )
-def plot_dataset_cmd(file: str, output: str) -> None:
+@overwrite_option(help="Replace an existing figure.")
+def plot_dataset_cmd(file: str, output: str, overwrite: bool) -> None:
     """Class balance, peak-SNR histogram and the pass-geometry maps of Fig. 4.
 
     \b
     Example:
       rsolc plot dataset data.h5 -o data.png
     """
+    check_figure(output, overwrite, file)
     from rsolc.dataset.store import read_dataset
     from rsolc.plots.dataset import plot_dataset
 

@@ -8,8 +8,10 @@ from typing import TYPE_CHECKING
 import click
 
 from rsolc_cli.options import (
+    MAX_WORKERS,
     materials_option,
     mesh_option,
+    number,
     overwrite_option,
     physics_option,
     quiet_option,
@@ -21,6 +23,14 @@ from rsolc_cli.options import (
 if TYPE_CHECKING:
     from rsolc.physics import EffectSetting
 
+#: Bounds of the options, as SimulationConfig's (rsolc.dataset.draws, not
+#: imported here: it loads numpy).
+MAX_CURVES = 1_000_000
+MAX_DURATION_S = 3600.0
+MAX_RATE_HZ = 1000.0
+#: Seconds to wait for a --scheduler to answer before giving up.
+SCHEDULER_TIMEOUT_S = 5.0
+
 
 @click.command()
 @click.option(
@@ -29,7 +39,7 @@ if TYPE_CHECKING:
     "n_curves",
     default=7500,
     show_default=True,
-    type=click.IntRange(1),
+    type=click.IntRange(1, MAX_CURVES),
     help="Number of curves (classes drawn in turn: balanced).",
 )
 @seed_option()
@@ -41,7 +51,7 @@ if TYPE_CHECKING:
     "duration_s",
     default=120.0,
     show_default=True,
-    type=click.FloatRange(min=1.0),
+    type=number(1.0, MAX_DURATION_S),
     help="Curve length T_s in seconds.",
 )
 @click.option(
@@ -49,7 +59,7 @@ if TYPE_CHECKING:
     "rate_hz",
     default=10.0,
     show_default=True,
-    type=click.FloatRange(min=0.1),
+    type=number(0.1, MAX_RATE_HZ),
     help="Sampling rate in Hz.",
 )
 @click.option(
@@ -63,7 +73,7 @@ if TYPE_CHECKING:
     "min_rotation_deg",
     default=90.0,
     show_default=True,
-    type=click.FloatRange(0.0),
+    type=number(0.0, 1e7),
     help="Rotating maneuvers are redrawn until the body turns this far in the "
     "window, deg (0: the paper's ranges as printed).",
 )
@@ -82,7 +92,7 @@ if TYPE_CHECKING:
     "min_elevation_deg",
     default=30.0,
     show_default=True,
-    type=click.FloatRange(0.0, 89.0),
+    type=number(0.0, 89.0),
     help="Lowest elevation of a pass, deg.",
 )
 @click.option(
@@ -90,7 +100,7 @@ if TYPE_CHECKING:
     "max_sun_altitude_deg",
     default=-12.0,
     show_default=True,
-    type=click.FloatRange(-90.0, 0.0),
+    type=number(-90.0, 0.0),
     help="The site is dark below this, deg.",
 )
 @click.option("--start", default=None, help="Only passes after this UTC time (ISO-8601).")
@@ -99,7 +109,7 @@ if TYPE_CHECKING:
     "--workers",
     default=1,
     show_default=True,
-    type=click.IntRange(1),
+    type=click.IntRange(1, MAX_WORKERS),
     help="Local worker processes.",
 )
 @click.option(
@@ -153,11 +163,17 @@ def simulate(
       rsolc simulate -n 7500 --seed 1 -o data.h5 --workers 2
       rsolc simulate -n 200 --classes inactive,tumbling -o small.h5
     """
+    from rsolc.dataset.jobs import input_files
+    from rsolc.fileio import check_output
+
+    files = input_files(tle=tle, site=site, telescope=telescope, mesh=mesh, materials=materials)
+    check_output(output, overwrite=overwrite, inputs=tuple(files.values()))
+    if scheduler is not None:
+        check_scheduler(scheduler)
+
     from rsolc.dataset.draws import ManeuverRanges, SimulationConfig
     from rsolc.dataset.jobs import prepare_job, simulate_dataset
-    from rsolc.fileio import check_new_output
 
-    check_new_output(output, overwrite)
     cfg = SimulationConfig(
         n_curves=n_curves,
         seed=seed,
@@ -199,6 +215,54 @@ def simulate(
     click.echo(f"wrote {output} ({n_curves} curves x {cfg.n_samples} samples)")
 
 
+def parse_scheduler(address: str) -> tuple[str, int]:
+    """Host and port of a ``tcp://HOST:PORT`` (or ``tls://``) scheduler address.
+
+    Raises
+    ------
+    InputError
+        The address is not of that form (checked before connecting).
+    """
+    from rsolc.errors import InputError
+
+    scheme, sep, rest = address.strip().partition("://")
+    if not sep:
+        scheme, rest = "tcp", address.strip()
+    host, colon, port = rest.rpartition(":")
+    host = host[1:-1] if host.startswith("[") and host.endswith("]") else host  # IPv6
+    valid = (
+        scheme in ("tcp", "tls")
+        and bool(colon)
+        and bool(host)
+        and not any(c in host for c in "/ \t@?#")
+        and port.isdigit()
+        and 0 < int(port) < 65536
+    )
+    if not valid:
+        raise InputError(
+            f"--scheduler {address!r}: expected a dask scheduler address tcp://HOST:PORT "
+            "(or tls://HOST:PORT), e.g. tcp://127.0.0.1:8786"
+        )
+    return host, int(port)
+
+
+def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Refuse a malformed scheduler address, or one that does not answer, before any work."""
+    import socket
+
+    from rsolc.errors import InputError
+
+    host, port = parse_scheduler(address)
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except OSError as exc:
+        reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise InputError(
+            f"cannot reach the dask scheduler at {address}: {reason} (waited {timeout_s:g} s)"
+        ) from None
+
+
 @click.command("export-curve")
 @click.argument("dataset", type=click.Path(dir_okay=False))
 @click.option("--index", "-i", default=0, show_default=True, type=click.IntRange(0))
@@ -213,6 +277,9 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
     Example:
       rsolc export-curve data.h5 --index 7 -o curve7.ecsv
     """
+    from rsolc.fileio import check_output
+
+    check_output(output, overwrite=overwrite, inputs=(dataset,))
     from rsolc.dataset.store import export_curve
 
     out = export_curve(dataset, index, output, overwrite=overwrite)

@@ -8,21 +8,21 @@ is reported the same way: file, key, what was expected.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import tomllib
-
 from rsolc.errors import InputError
-
-_POSITION = re.compile(r"\(at line (\d+), column (\d+)\)")
+from rsolc.reading import LIMITS, parse_toml, read_text
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file, turning every failure into an :class:`InputError`.
+
+    The file is read by :func:`rsolc.reading.read_text` (a regular file of at
+    most ``LIMITS["toml"]`` bytes, UTF-8) and parsed by
+    :func:`rsolc.reading.parse_toml` (nesting and integer-size limits).
 
     Parameters
     ----------
@@ -35,22 +35,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         The parsed document.
     """
     p = Path(path)
-    try:
-        text = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", path=p) from None
-    try:
-        return tomllib.loads(text.decode("utf-8"))
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason})", path=p) from None
-    except tomllib.TOMLDecodeError as exc:
-        message = str(exc)
-        match = _POSITION.search(message)
-        line = column = None
-        if match:
-            line, column = int(match.group(1)), int(match.group(2))
-            message = message[: match.start()].strip()
-        raise InputError(f"invalid TOML: {message}", path=p, line=line, column=column) from None
+    return parse_toml(read_text(p, LIMITS["toml"]), p)
 
 
 @dataclass(frozen=True)
@@ -65,6 +50,9 @@ class Field:
     unit: str = ""
     required: bool = True
     default: Any = None
+    #: A sanity bound above which a value is refused, beyond any real value
+    #: (unlike ``maximum``, not part of :meth:`describe` until it is exceeded).
+    limit: float | None = None
 
     def describe(self) -> str:
         """Human wording of what the field accepts."""
@@ -151,6 +139,12 @@ def _check_value(value: Any, f: Field, key: str, path: str | Path | None) -> Any
     too_high = f.maximum is not None and number > f.maximum
     if too_low or too_high:
         raise InputError(f"expected {f.describe()}, got {value!r}", path=path, key=key)
+    if f.limit is not None and abs(number) > f.limit:
+        raise InputError(
+            f"expected {f.describe()} and at most {f.limit:g} in magnitude, got {value!r}",
+            path=path,
+            key=key,
+        )
     return int(value) if f.kind is int else number
 
 

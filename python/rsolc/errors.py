@@ -2,7 +2,9 @@
 
 Library code raises :class:`InputError` for anything the user can fix (a
 bad file, a bad value); the CLI prints ``str(error)`` on one line and exits
-with status 2. Anything else is a bug and keeps its traceback.
+with status 2. Anything else is a bug: the CLI prints one line saying so
+and exits with status 70, or shows the traceback under ``rsolc --debug`` /
+``RSOLC_DEBUG=1`` (rsolc_cli.main, docs/formats.md).
 """
 
 from __future__ import annotations

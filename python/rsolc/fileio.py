@@ -1,40 +1,193 @@
 """Writing outputs safely: the one way rsolc publishes a file.
 
-Everything is written to a temporary file beside the target and renamed
-into place, so an interrupted run never leaves a half-written output.
+Every output is checked before any work (:func:`check_output`): it is a
+regular file or does not exist, its directory exists and takes a new file,
+``--overwrite`` is needed to replace it, and it is none of the command's
+own inputs. Everything is then written to a temporary file beside the
+target and renamed into place (:func:`atomic_output`), so an interrupted or
+failed run never leaves a half-written output nor a temporary file, and a
+failure to write is one :class:`InputError` naming the path.
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import os
+import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 from rsolc.errors import InputError
 
 PLOT_SUFFIXES = (".png", ".pdf")
 
+#: Errors of a write that say the disk, not the path, is the problem.
+_FULL = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS})
 
-def check_new_output(path: str | Path, overwrite: bool) -> None:
-    """Refuse to replace an existing output unless asked to.
+_KINDS = (
+    (stat.S_ISDIR, "a directory"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _kind(mode: int) -> str:
+    for test, name in _KINDS:
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def _directory_of(path: Path) -> Path:
+    return path.parent if str(path.parent) else Path(".")
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except (OSError, ValueError):
+        return False
+
+
+def _reason(exc: OSError) -> str:
+    return exc.strerror or str(exc) or type(exc).__name__
+
+
+def _check_target(target: Path, overwrite: bool, inputs: Iterable[str | Path | None]) -> None:
+    """Refuse a non-regular target, one of the inputs, or (without overwrite) an existing one."""
+    try:
+        st = target.stat()
+    except FileNotFoundError:
+        return
+    except NotADirectoryError:
+        raise InputError(
+            "output directory is not a directory", path=_directory_of(target)
+        ) from None
+    except OSError as exc:
+        raise InputError(f"cannot use this output: {_reason(exc)}", path=target) from None
+    if not stat.S_ISREG(st.st_mode):
+        raise InputError(
+            f"output is {_kind(st.st_mode)}, not a regular file; it is not replaced", path=target
+        )
+    for source in inputs:
+        if source is not None and _same_file(target, Path(source)):
+            named = "" if str(source) == str(target) else f" ({source})"
+            raise InputError(
+                f"output is also an input of this command{named}; choose another output",
+                path=target,
+            )
+    if not overwrite:
+        raise InputError("output exists; pass --overwrite to replace it", path=target)
+
+
+def _check_directory(directory: Path, *, probe: bool) -> None:
+    """The directory exists and a new file can be made in it."""
+    if not directory.exists():
+        raise InputError("output directory does not exist", path=directory)
+    if not directory.is_dir():
+        raise InputError("output directory is not a directory", path=directory)
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise InputError("output directory is not writable", path=directory)
+    if probe:
+        # Permission bits do not tell about read-only mounts, /proc or root.
+        try:
+            fd, name = tempfile.mkstemp(prefix=".rsolc-probe-", suffix=".tmp", dir=directory)
+        except OSError as exc:
+            raise InputError(
+                f"cannot write in the output directory: {_reason(exc)}", path=directory
+            ) from None
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(name)
+
+
+def check_output(
+    path: str | Path,
+    *,
+    overwrite: bool,
+    inputs: Iterable[str | Path | None] = (),
+    probe: bool = True,
+) -> None:
+    """Refuse an output that must not be written, before any work.
 
     Parameters
     ----------
     path : str or Path
         The output about to be written.
     overwrite : bool
-        Whether an existing ``path`` may be replaced.
+        Whether an existing (regular) ``path`` may be replaced.
+    inputs : iterable of path or None
+        The command's own inputs; ``path`` must be none of them (same file,
+        hard links and symbolic links included). None entries are skipped.
+    probe : bool
+        Create and remove a temporary file in the directory, which catches
+        read-only mounts, ``/proc`` and the like that permission bits miss.
 
     Raises
     ------
     InputError
-        ``path`` exists and ``overwrite`` is False.
+        ``path`` is a directory, device, FIFO or socket; it exists and
+        ``overwrite`` is False; it is one of ``inputs``; its directory does
+        not exist or cannot be written.
     """
-    if not overwrite and Path(path).exists():
-        raise InputError("output exists; pass --overwrite to replace it", path=path)
+    target = Path(path)
+    if not str(path):
+        raise InputError("the output path is empty")
+    _check_target(target, overwrite, inputs)
+    _check_directory(_directory_of(target), probe=probe)
+
+
+def check_output_dir(path: str | Path, *, files: Iterable[str] = ()) -> None:
+    """Refuse an output directory that cannot take the files a command writes there.
+
+    Parameters
+    ----------
+    path : str or Path
+        A directory that exists or will be made (with its parents).
+    files : iterable of str
+        Names of the files the command writes in it, always replaced; each
+        must be a regular file or missing.
+
+    Raises
+    ------
+    InputError
+        ``path`` exists and is not a directory; its nearest existing
+        ancestor cannot be written; one of ``files`` is not a regular file.
+    """
+    directory = Path(path)
+    if directory.exists() and not directory.is_dir():
+        raise InputError("output directory is not a directory", path=directory)
+    base = directory
+    while not base.exists() and base != base.parent:
+        base = base.parent
+    _check_directory(base, probe=True)
+    if base == directory:
+        for name in files:
+            check_output(directory / name, overwrite=True, probe=False)
+
+
+def check_new_output(
+    path: str | Path, overwrite: bool, *, inputs: Iterable[str | Path | None] = ()
+) -> None:
+    """:func:`check_output` under its first name (``overwrite`` positional)."""
+    check_output(path, overwrite=overwrite, inputs=inputs)
+
+
+def check_distinct_outputs(*paths: str | Path | None) -> None:
+    """Refuse two outputs of one command that name the same file."""
+    seen: dict[str, str] = {}
+    for p in paths:
+        if p is None:
+            continue
+        key = os.path.realpath(p)
+        if key in seen:
+            raise InputError(f"the same file is given for two outputs ({seen[key]})", path=p)
+        seen[key] = str(p)
 
 
 def check_plot_suffix(path: str | Path) -> None:
@@ -57,6 +210,12 @@ def check_plot_suffix(path: str | Path) -> None:
         )
 
 
+def _write_error(exc: OSError, tmp: Path) -> bool:
+    """Whether an error of the writing block is about the output (not an input)."""
+    about_tmp = exc.filename is not None and os.fsdecode(exc.filename) == str(tmp)
+    return about_tmp or exc.errno in _FULL
+
+
 @contextlib.contextmanager
 def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]:
     """Yield a temporary path; on success rename it to ``path``.
@@ -64,7 +223,8 @@ def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]
     Parameters
     ----------
     path : str or Path
-        The final output.
+        The final output; checked by :func:`check_output` (a regular file or
+        nothing, in a directory that exists).
     overwrite : bool
         If False, an existing ``path`` is an InputError (before any work).
 
@@ -72,25 +232,41 @@ def atomic_output(path: str | Path, *, overwrite: bool = True) -> Iterator[Path]
     ------
     Path
         Where to write. It is removed if the block raises.
+
+    Raises
+    ------
+    InputError
+        The output is refused, or the temporary file cannot be made, written
+        or renamed (disk full, read-only, permission): one line naming the path.
     """
     target = Path(path)
-    check_new_output(target, overwrite)
-    directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
-        raise InputError("output directory does not exist", path=directory)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    check_output(target, overwrite=overwrite, probe=False)
+    directory = _directory_of(target)
+    try:
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise InputError(
+            f"cannot write in the output directory: {_reason(exc)}", path=directory
+        ) from None
     os.close(fd)
     tmp = Path(tmp_name)
-    # mkstemp makes the file owner-only; give it the usual 0666 & ~umask.
-    umask = os.umask(0)
-    os.umask(umask)
-    tmp.chmod(0o666 & ~umask)
     try:
+        # mkstemp makes the file owner-only; give it the usual 0666 & ~umask.
+        umask = os.umask(0)
+        os.umask(umask)
+        tmp.chmod(0o666 & ~umask)
         yield tmp
-        os.replace(tmp, target)
+        try:
+            os.replace(tmp, target)
+        except OSError as exc:
+            raise InputError(f"cannot write the output: {_reason(exc)}", path=target) from None
+    except OSError as exc:
+        if not _write_error(exc, tmp):
+            raise
+        raise InputError(f"cannot write the output: {_reason(exc)}", path=target) from None
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
 
 
 def sha256_file(path: str | Path) -> str:

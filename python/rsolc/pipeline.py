@@ -240,6 +240,7 @@ def simulate_curves(
     # Noise effects change mu and sigma^2 before the draw; the stored variance
     # is then the variance the counts were drawn with (redraw_noise reuses it).
     signal = _apply(hooks["noise"], signal, ctx)
+    check_finite_signal(reflection, signal, telescope, site, effects)
     signal_e, counts = digital_counts(
         signal.mean,
         signal.variance,
@@ -254,6 +255,58 @@ def simulate_curves(
     ).reshape(shape)
     return LightCurves(
         geometry, body, reflection, signal, magnitude, signal_e, counts, tuple(effects)
+    )
+
+
+#: The quantities checked for NaN/inf before the noise draw, in chain order:
+#: the first that is not finite names where the signal went wrong.
+_CHAIN = (
+    ("reflectance", "intensity"),
+    ("reflectance", "projected_area"),
+    ("radiometry", "q_so"),
+    ("radiometry", "q_sky"),
+    ("radiometry", "m0"),
+    ("radiometry", "m"),
+    ("radiometry", "m_dl"),
+    ("radiometry", "fraction"),
+    ("radiometry", "mean"),
+    ("radiometry", "variance"),
+)
+
+
+def check_finite_signal(
+    reflection: Reflection,
+    signal: Signal,
+    telescope: Telescope,
+    site: Site,
+    effects: Sequence[EffectSetting] = (),
+) -> None:
+    """Refuse an expected signal or variance that is NaN or infinite.
+
+    Counts drawn from a non-finite signal would be a dataset of garbage; the
+    error names the first quantity of the chain that is not finite, and the
+    profiles (and effects) that made it.
+
+    Raises
+    ------
+    InputError
+        ``signal.mean`` or ``signal.variance`` holds NaN or inf.
+    """
+    if np.isfinite(signal.mean).all() and np.isfinite(signal.variance).all():
+        return
+    state = {"reflectance": reflection, "radiometry": signal}
+    stage, name = next(
+        ((st, n) for st, n in _CHAIN if not np.isfinite(getattr(state[st], n)).all()),
+        ("radiometry", "mean"),
+    )
+    values = np.asarray(getattr(state[stage], name))
+    bad = int(np.count_nonzero(~np.isfinite(values)))
+    made_by = f"telescope {telescope.name!r}, site {site.name!r}"
+    if effects:
+        made_by += ", effects " + ", ".join(e.name for e in effects)
+    raise InputError(
+        f"the expected signal is not finite: {stage} {name} is NaN or inf in {bad} of "
+        f"{values.size} samples ({made_by}); check these profiles' values"
     )
 
 

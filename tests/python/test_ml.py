@@ -362,3 +362,14 @@ def test_fresh_noise_without_stored_series_is_one_line_exit_2(
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and "fresh noise needs" in lines[0], res.stderr
     assert not list(tmp_path.glob("m.keras*"))
+
+
+def test_too_few_curves_to_train_is_one_line_before_tensorflow(tmp_path: Path) -> None:
+    from .test_recording import write_fake_dataset
+
+    # 8 curves: 7 in the training split, none of them a 10 % validation share.
+    data = write_fake_dataset(tmp_path / "small.h5", n=8, n_t=50)
+    with pytest.raises(InputError, match="too few curves to train") as err:
+        train(data, tmp_path / "m.keras", arch="paper", seed=0)
+    assert "\n" not in str(err.value)
+    assert not (tmp_path / "m.keras").exists()

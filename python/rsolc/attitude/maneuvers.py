@@ -23,6 +23,28 @@ KIND_CLASS: dict[str, str] = {
 }
 
 
+#: Bounds of a maneuver's parameters: finite and far beyond any real spin
+#: (3600 deg/s = 10 turns a second); the engine checks each form's own needs.
+_PARAMETER_BOUNDS: dict[str, tuple[float, float]] = {
+    "omega0_deg_s": (-3600.0, 3600.0),
+    "half_life_s": (0.0, 1e9),
+    "period_s": (0.0, 1e9),
+    "alpha_deg_s2": (-1e6, 1e6),
+    "duration_s": (0.0, 1e6),
+}
+
+
+def _in_range(value: object, lo: float, hi: float) -> bool:
+    """Whether ``value`` is a real number (not a bool) in [lo, hi]."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        return False
+    try:
+        number = float(value)
+    except OverflowError:
+        return False
+    return math.isfinite(number) and lo <= number <= hi
+
+
 @dataclass(frozen=True)
 class Maneuver:
     """One attitude maneuver about a fixed axis.
@@ -38,9 +60,20 @@ class Maneuver:
     duration_s: float = 120.0
 
     def __post_init__(self) -> None:
-        if self.kind not in KIND_CLASS:
+        if not isinstance(self.kind, str) or self.kind not in KIND_CLASS:
             known = ", ".join(KIND_CLASS)
             raise InputError(f"unknown maneuver kind {self.kind!r}; expected one of {known}")
+        for name, (lo, hi) in _PARAMETER_BOUNDS.items():
+            value = getattr(self, name)
+            if not _in_range(value, lo, hi):
+                raise InputError(
+                    f"maneuver {self.kind}: {name} = {value!r}: expected a finite number "
+                    f"in [{lo:g}, {hi:g}]"
+                )
+        if self.duration_s <= 0.0:
+            raise InputError(
+                f"maneuver {self.kind}: duration_s must be > 0, got {self.duration_s!r}"
+            )
 
     @property
     def label(self) -> str:

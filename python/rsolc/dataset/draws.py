@@ -10,6 +10,7 @@ how the curves are split between workers.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -60,6 +61,66 @@ class ManeuverRanges:
     damped_fraction: float = 0.5  # share of damped (Eq. 4) among stabilizing / accelerating
     min_rotation_deg: float = 90.0
 
+    def __post_init__(self) -> None:
+        for name, (lo, hi, open_lo) in _RANGE_BOUNDS.items():
+            _check_number(f"ranges.{name}", getattr(self, name), lo, hi, open_lo=open_lo)
+        if self.t_stop_max_s < self.t_stop_min_s:
+            raise InputError(
+                f"ranges.t_stop_max_s = {self.t_stop_max_s:g} is below "
+                f"ranges.t_stop_min_s = {self.t_stop_min_s:g}"
+            )
+
+
+def _check_number(
+    name: str,
+    value: Any,
+    lo: float,
+    hi: float,
+    *,
+    open_lo: bool = False,
+    open_hi: bool = False,
+    unit: str = "",
+) -> None:
+    """A real, finite number in [lo, hi] (ends excluded on request), else an InputError."""
+    number = math.nan
+    if isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool):
+        with contextlib.suppress(OverflowError):
+            number = float(value)
+    above = number > lo if open_lo else number >= lo
+    below = number < hi if open_hi else number <= hi
+    if not (math.isfinite(number) and above and below):
+        where = f"{'(' if open_lo else '['}{lo:g}, {hi:g}{')' if open_hi else ']'}"
+        raise InputError(
+            f"{name} = {value!r}: expected a finite number in {where}"
+            + (f" {unit}" if unit else "")
+        )
+
+
+def _check_int(name: str, value: Any, lo: int, hi: int) -> None:
+    is_int = isinstance(value, int | np.integer) and not isinstance(value, bool)
+    if not (is_int and lo <= value <= hi):
+        raise InputError(f"{name} = {value!r}: expected an integer in [{lo}, {hi}]")
+
+
+#: Bounds of the maneuver ranges: (lowest, highest, lowest excluded).
+_RANGE_BOUNDS: dict[str, tuple[float, float, bool]] = {
+    "omega0_max_deg_s": (0.0, 3600.0, False),
+    "half_life_max_s": (0.0, 1e6, True),
+    "period_max_s": (0.0, 1e6, True),
+    "t_stop_min_s": (0.0, 1e6, True),
+    "t_stop_max_s": (0.0, 1e6, True),
+    "damped_fraction": (0.0, 1.0, False),
+    "min_rotation_deg": (0.0, 1e7, False),
+}
+
+#: Upper bounds of a simulation (docs/formats.md): far above the paper's
+#: 7500 curves of 1200 samples, low enough that no run asks for absurd memory.
+MAX_CURVES = 1_000_000
+MAX_DURATION_S = 3600.0
+MAX_RATE_HZ = 1000.0
+MAX_SAMPLES = 36_000
+MAX_TOTAL_SAMPLES = 2_000_000_000
+MAX_SEED = 2**63 - 1
 
 #: Redraws allowed before min_rotation_deg is declared out of reach of the ranges.
 MAX_REDRAWS = 1000
@@ -85,17 +146,35 @@ class SimulationConfig:
                 f"unknown class {', '.join(map(repr, unknown)) or '(none given)'}; "
                 f"expected some of {', '.join(CLASS_NAMES)}"
             )
-        if self.n_curves < 1:
-            raise InputError(f"need at least 1 curve, got {self.n_curves}")
-        if not (self.duration_s > 0 and self.rate_hz > 0):
-            raise InputError("duration_s and rate_hz must be > 0")
-        if not 0.0 < self.test_fraction < 1.0:
-            raise InputError("test_fraction must be in (0, 1)")
+        self._check_sizes()
+        if not isinstance(self.ranges, ManeuverRanges):
+            raise InputError(f"ranges must be ManeuverRanges, got {type(self.ranges).__name__}")
+        _check_number("test_fraction", self.test_fraction, 0.0, 1.0, open_lo=True, open_hi=True)
         reach = self.ranges.omega0_max_deg_s * self.duration_s
         if self.ranges.min_rotation_deg > reach:
             raise InputError(
                 f"min_rotation_deg = {self.ranges.min_rotation_deg:g} is out of reach: at most "
                 f"omega0_max x duration = {reach:g} deg; lower it or lengthen the window"
+            )
+
+    def _check_sizes(self) -> None:
+        """Curves, seed, duration and rate: finite, in range, a sensible size in all."""
+        if isinstance(self.n_curves, int | np.integer) and self.n_curves < 1:
+            raise InputError(f"need at least 1 curve, got {self.n_curves}")
+        _check_int("n_curves", self.n_curves, 1, MAX_CURVES)
+        _check_int("seed", self.seed, 0, MAX_SEED)
+        _check_number("duration_s", self.duration_s, 0.0, MAX_DURATION_S, open_lo=True, unit="s")
+        _check_number("rate_hz", self.rate_hz, 0.0, MAX_RATE_HZ, open_lo=True, unit="Hz")
+        n = self.n_samples
+        if not 2 <= n <= MAX_SAMPLES:
+            raise InputError(
+                f"duration_s x rate_hz = {self.duration_s:g} s x {self.rate_hz:g} Hz gives "
+                f"{n} samples per curve; expected 2 to {MAX_SAMPLES}"
+            )
+        if self.n_curves * n > MAX_TOTAL_SAMPLES:
+            raise InputError(
+                f"{self.n_curves} curves x {n} samples is more than {MAX_TOTAL_SAMPLES:.0e} "
+                "samples in all; simulate fewer or shorter curves"
             )
 
     @property
@@ -111,13 +190,34 @@ class SimulationConfig:
 
     @classmethod
     def from_json(cls, text: str) -> SimulationConfig:
-        """Inverse of :meth:`to_json`."""
-        d = json.loads(text)
-        # Datasets written before min_rotation_deg existed had no minimum.
-        d["ranges"] = ManeuverRanges(**{"min_rotation_deg": 0.0, **d["ranges"]})
-        d["classes"] = tuple(d.get("classes", CLASS_NAMES))
-        d["effects"] = effects_from_json(d.get("effects"), where="config.effects")
-        return cls(**d)
+        """Inverse of :meth:`to_json`.
+
+        Raises
+        ------
+        InputError
+            Not JSON, not an object, unknown or missing keys, values of the
+            wrong type or out of range.
+        """
+        try:
+            d = json.loads(text)
+            if not isinstance(d, dict) or not isinstance(d.get("ranges", {}), dict):
+                raise TypeError("expected a JSON object with an object 'ranges'")
+            # Datasets written before min_rotation_deg existed had no minimum.
+            d["ranges"] = ManeuverRanges(**{"min_rotation_deg": 0.0, **d.get("ranges", {})})
+            classes = d.get("classes", CLASS_NAMES)
+            if not isinstance(classes, list | tuple) or not all(
+                isinstance(c, str) for c in classes
+            ):
+                raise TypeError("classes must be a list of names")
+            d["classes"] = tuple(classes)
+            d["effects"] = effects_from_json(d.get("effects"), where="config.effects")
+            return cls(**d)
+        except InputError as exc:
+            if str(exc).startswith("config"):
+                raise
+            raise InputError(f"config: {exc}") from None
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise InputError(f"config: not a simulation configuration ({exc})") from None
 
 
 @dataclass(frozen=True)

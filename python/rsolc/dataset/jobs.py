@@ -10,10 +10,15 @@ depend on which.
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import json
-import shutil
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -23,11 +28,14 @@ import numpy as np
 
 from rsolc._version import __version__
 from rsolc.attitude.maneuvers import CLASS_NAMES
+from rsolc.dataset import parts as parts_folder
 from rsolc.dataset.block import simulate_block
+from rsolc.dataset.checks import MAX_CURVES, MAX_SAMPLES
 from rsolc.dataset.draws import SimulationConfig, stratified_split, usable_passes
-from rsolc.dataset.store import _datasets, write_dataset_attrs
+from rsolc.dataset.store import write_dataset_attrs
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output, check_new_output, sha256_file
+from rsolc.reading import LIMITS, read_text
 
 FORMAT_VERSION = 1
 
@@ -61,6 +69,40 @@ def _iso_to_unix(text: str | None, option: str) -> float | None:
         ) from None
 
 
+def input_files(
+    *,
+    tle: str | None = None,
+    site: str | None = None,
+    telescope: str | None = None,
+    mesh: str | None = None,
+    materials: str | None = None,
+) -> dict[str, Path]:
+    """The files a simulation reads: those given, the shipped defaults for the rest.
+
+    Returns
+    -------
+    dict
+        ``tle``, ``site``, ``telescope``, ``mesh``, ``materials`` -> path.
+    """
+    from rsolc.paths import (
+        DEFAULT_MATERIALS,
+        DEFAULT_MESH,
+        DEFAULT_SITE,
+        DEFAULT_TELESCOPE,
+        DEFAULT_TLE,
+        data_path,
+    )
+
+    given = {
+        "tle": (tle, DEFAULT_TLE),
+        "site": (site, DEFAULT_SITE),
+        "telescope": (telescope, DEFAULT_TELESCOPE),
+        "mesh": (mesh, DEFAULT_MESH),
+        "materials": (materials, DEFAULT_MATERIALS),
+    }
+    return {k: Path(p) if p else data_path(default) for k, (p, default) in given.items()}
+
+
 def prepare_job(
     *,
     tle: str | None = None,
@@ -81,25 +123,12 @@ def prepare_job(
     are loaded here, so that a bad input fails before any work.
     """
     from rsolc.geometry.cache import cache_key, cached_passes, default_cache_dir
-    from rsolc.paths import (
-        DEFAULT_MATERIALS,
-        DEFAULT_MESH,
-        DEFAULT_SITE,
-        DEFAULT_TELESCOPE,
-        DEFAULT_TLE,
-        data_path,
-    )
+    from rsolc.geometry.catalog import read_tle_bytes
     from rsolc.radiometry.profiles import load_site, load_telescope
     from rsolc.reflectance.materials import load_material_table
     from rsolc.reflectance.satellite import load_satellite
 
-    paths = {
-        "tle": Path(tle) if tle else data_path(DEFAULT_TLE),
-        "site": Path(site) if site else data_path(DEFAULT_SITE),
-        "telescope": Path(telescope) if telescope else data_path(DEFAULT_TELESCOPE),
-        "mesh": Path(mesh) if mesh else data_path(DEFAULT_MESH),
-        "materials": Path(materials) if materials else data_path(DEFAULT_MATERIALS),
-    }
+    paths = input_files(tle=tle, site=site, telescope=telescope, mesh=mesh, materials=materials)
     site_profile = load_site(paths["site"])
     load_telescope(paths["telescope"])
     load_satellite(paths["mesh"], load_material_table(paths["materials"]))
@@ -113,7 +142,7 @@ def prepare_job(
     if end_unix is not None:
         kw["end_unix"] = end_unix
     directory = Path(cache_dir).expanduser() if cache_dir else default_cache_dir()
-    raw = paths["tle"].read_bytes() if paths["tle"].is_file() else b""
+    raw = read_tle_bytes(paths["tle"])
     target = directory / f"passes-{cache_key(raw, site_profile, kw)}.h5"
     if not target.is_file():
         say(
@@ -170,6 +199,8 @@ def run_shard(
     )
     with atomic_output(path) as tmp:
         _write_arrays(tmp, block, attrs={"first": first, "count": count})
+        # The checksum is on disk before the shard is: a shard without one is damaged.
+        parts_folder.write_checksum(Path(path), sha256_file(tmp))
     return path
 
 
@@ -202,22 +233,6 @@ class RunPlan:
         ]
 
 
-def _open_parts(plan: RunPlan, job: dict[str, Any]) -> None:
-    """Create the shard directory, or keep it for resuming if its ``job.json``
-    describes this job (else empty it), and write ``job.json``."""
-    plan.parts.mkdir(exist_ok=True)
-    job_file = plan.parts / "job.json"
-    if job_file.exists():
-        previous = json.loads(job_file.read_text(encoding="utf-8"))
-        if previous != job:
-            # Another job's leftovers: its shards would not match this run.
-            shutil.rmtree(plan.parts)
-            plan.parts.mkdir()
-    if not job_file.exists():
-        with atomic_output(job_file) as tmp:
-            tmp.write_text(json.dumps(job, indent=2), encoding="utf-8")
-
-
 def simulate_dataset(
     cfg: SimulationConfig,
     inputs: JobInputs,
@@ -228,6 +243,7 @@ def simulate_dataset(
     overwrite: bool = False,
     shard_size: int = 250,
     on_progress: Callable[[int], None] | None = None,
+    say: Callable[[str], None] | None = None,
 ) -> Path:
     """Simulate a whole dataset into ``output`` (HDF5), resumably.
 
@@ -245,12 +261,32 @@ def simulate_dataset(
         Curves per shard (the unit of resumption).
     on_progress : callable, optional
         Called with the number of curves finished since the last call.
+    say : callable, optional
+        Receives notes (a damaged shard or job file found and recomputed);
+        default: one ``rsolc: note: ...`` line on stderr.
+
+    Raises
+    ------
+    InputError
+        The output exists (without ``overwrite``), its directory is missing,
+        another run writes the same output (``OUTPUT.parts/lock``), or a
+        limit of :mod:`rsolc.dataset.checks` is exceeded.
+
+    Notes
+    -----
+    The run holds ``OUTPUT.parts/lock`` (flock) throughout, so one output has
+    one writer; on resume, temporary files of a killed run are removed and
+    shards whose SHA-256 does not match are computed again
+    (:mod:`rsolc.dataset.parts`). Worker processes die with this process
+    (Linux: ``PR_SET_PDEATHSIG``); Ctrl-C or SIGTERM stops them at once.
     """
     out = Path(output)
     check_new_output(out, overwrite)
     if not out.parent.is_dir():
         raise InputError("output directory does not exist", path=out.parent)
-    plan = RunPlan(out, out.with_name(out.name + ".parts"), shard_size)
+    _check_size(cfg)
+    note = say if say is not None else _note
+    plan = RunPlan(out, parts_folder.parts_dir(out), shard_size)
     digest = inputs.digest()
     job = {
         "format": FORMAT_VERSION,
@@ -259,34 +295,105 @@ def simulate_dataset(
         "shard_size": shard_size,
         "rsolc": __version__,
     }
-    _open_parts(plan, job)
-    shards = plan.shards(cfg.n_curves)
-    todo = [s for s in shards if not s[2].exists()]
-    done = cfg.n_curves - sum(c for _, c, _ in todo)
-    if on_progress and done:
-        on_progress(done)
-    cfg_json = cfg.to_json()
+    with parts_folder.output_lock(out):
+        check_new_output(out, overwrite)  # again: a run may have finished while we waited
+        parts_folder.remove_stale_temporaries(out, plan.parts)
+        parts_folder.open_parts(plan.parts, job, note)
+        shards = plan.shards(cfg.n_curves)
+        parts_folder.verify_shards([p for _, _, p in shards], note)
+        _drop_unreadable_shards(shards, note)
+        todo = [s for s in shards if not s[2].exists()]
+        done = cfg.n_curves - sum(c for _, c, _ in todo)
+        if on_progress and done:
+            on_progress(done)
+        _run(cfg.to_json(), inputs, todo, workers, scheduler, on_progress)
+        _assemble(plan, shards, cfg, inputs, digest)
+        parts_folder.clear_parts(plan.parts)
+    return out
+
+
+def _note(message: str) -> None:
+    print(f"rsolc: note: {message}", file=sys.stderr)
+
+
+def _check_size(cfg: SimulationConfig) -> None:
+    """Refuse a dataset rsolc could not read back (rsolc.dataset.checks' limits)."""
+    if cfg.n_curves > MAX_CURVES:
+        raise InputError(f"at most {MAX_CURVES} curves per dataset, got {cfg.n_curves}")
+    if not 2 <= cfg.n_samples <= MAX_SAMPLES:
+        raise InputError(
+            f"a curve needs 2 to {MAX_SAMPLES} samples (duration x rate), got {cfg.n_samples}"
+        )
+
+
+def _run(
+    cfg_json: str,
+    inputs: JobInputs,
+    todo: list[tuple[int, int, Path]],
+    workers: int,
+    scheduler: str | None,
+    on_progress: Callable[[int], None] | None,
+) -> None:
+    """Compute the shards ``todo``: on a dask scheduler, in worker processes or here."""
     if scheduler is not None:
         _run_dask(scheduler, cfg_json, inputs, todo, on_progress)
-    elif workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {
-                pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1): c for f, c, p in todo
-            }
-            from concurrent.futures import as_completed
-
-            for fut in as_completed(futures):
-                fut.result()
-                if on_progress:
-                    on_progress(futures[fut])
+    elif workers > 1 and todo:
+        _run_pool(workers, cfg_json, inputs, todo, on_progress)
     else:
         for f, c, p in todo:
             run_shard(cfg_json, inputs, f, c, str(p), 0)
             if on_progress:
                 on_progress(c)
-    _assemble(plan, shards, cfg, inputs, digest)
-    shutil.rmtree(plan.parts)
-    return out
+
+
+#: prctl(2) option: the signal a process gets when its parent dies (Linux).
+PR_SET_PDEATHSIG = 1
+
+
+def _worker_init(parent: int) -> None:
+    """Initializer of a worker process: it dies with its parent, and leaves Ctrl-C to it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent stops the workers
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked child inherits the parent's
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+
+class _Terminated(SystemExit):
+    """SIGTERM received while worker processes run (exit status 128 + 15)."""
+
+
+@contextlib.contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    """While the block runs, SIGTERM raises :class:`_Terminated` (in the main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise _Terminated(128 + signum)
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_pool(pool: ProcessPoolExecutor, futures: dict[Future[str], int]) -> None:
+    """Stop at once: drop the queued shards and end the running ones (their temporary
+    files are removed on resume; finished shards stay on disk)."""
+    for fut in futures:
+        fut.cancel()
+    # No public way to end running tasks before Python 3.14 (terminate_workers).
+    processes = dict(getattr(pool, "_processes", None) or {})
+    for process in processes.values():
+        with contextlib.suppress(OSError, AttributeError, ValueError):
+            process.terminate()
+    pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_pool(
@@ -298,17 +405,22 @@ def _run_pool(
 ) -> None:
     from concurrent.futures import as_completed
 
-    pool = ProcessPoolExecutor(max_workers=workers)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(todo)), initializer=_worker_init, initargs=(os.getpid(),)
+    )
+    futures: dict[Future[str], int] = {}
     try:
-        futures = {pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1): c for f, c, p in todo}
-        for fut in as_completed(futures):
-            fut.result()
-            if on_progress:
-                on_progress(futures[fut])
+        with _sigterm_raises():
+            for f, c, p in todo:
+                futures[pool.submit(run_shard, cfg_json, inputs, f, c, str(p), 1)] = c
+            for fut in as_completed(futures):
+                fut.result()
+                if on_progress:
+                    on_progress(futures[fut])
     except BaseException:
-        # Stop promptly (Ctrl-C, an error): queued shards are dropped; the
-        # finished ones stay on disk for the rerun.
-        pool.shutdown(wait=True, cancel_futures=True)
+        # Stop promptly (Ctrl-C, SIGTERM, an error): queued shards are dropped;
+        # the finished ones stay on disk for the rerun.
+        _stop_pool(pool, futures)
         raise
     pool.shutdown(wait=True)
 
@@ -350,9 +462,8 @@ def _assemble(
     import h5py
 
     n, n_t = cfg.n_curves, cfg.n_samples
+    layout = _shard_layout(shards[0][2], shards[0][0], shards[0][1])
     with atomic_output(plan.output, overwrite=True) as tmp, h5py.File(tmp, "w") as out:
-        with h5py.File(shards[0][2], "r") as first:
-            layout = {name: (ds.dtype, ds.shape[1:]) for name, ds in _datasets(first)}
         for name, (dtype, tail) in layout.items():
             shape = (n, *tail)
             chunks = (min(n, 256), *tail) if name.startswith("series/") else None
@@ -364,9 +475,7 @@ def _assemble(
                 compression="lzf" if name.startswith("series/") else None,
             )
         for f0, count, path in shards:
-            with h5py.File(path, "r") as part:
-                for name, ds in _datasets(part):
-                    out[name][f0 : f0 + count] = ds[...]
+            _copy_shard(out, path, f0, count, layout)
         labels = out["labels"][...]
         out.create_dataset("split", data=stratified_split(labels, cfg.seed, cfg.test_fraction))
         out.create_dataset("time_s", data=np.arange(n_t) / cfg.rate_hz)
@@ -387,12 +496,66 @@ def _assemble(
         )
 
 
+_Layout = dict[str, tuple[np.dtype[Any], tuple[int, ...]]]
+
+
+def _shard_layout(path: Path, first: int, count: int) -> _Layout:
+    """Name, dtype and per-curve shape of every array of a shard (read through
+    rsolc.hdf5: no links, external storage or oversized declarations)."""
+    from rsolc.hdf5 import NUMERIC, open_hdf5
+
+    with open_hdf5(path, what="shard") as h:
+        if (h.attr("first", None), h.attr("count", None)) != (first, count):
+            raise h.error(f"is not the shard of curves {first}..{first + count - 1}")
+        h.dataset("counts", ndim=2)
+        h.dataset("labels", ndim=1)
+        layout: _Layout = {}
+        for name in sorted(h.datasets):
+            ds = h.dataset(name, kinds=NUMERIC + "S")
+            if len(ds.shape) < 1 or ds.shape[0] != count:
+                raise h.error(f"has shape {ds.shape}; expected {count} curves", name)
+            layout[name] = (ds.dtype, tuple(int(x) for x in ds.shape[1:]))
+    return layout
+
+
+def _drop_unreadable_shards(
+    shards: list[tuple[int, int, Path]], say: Callable[[str], None]
+) -> None:
+    """Remove (to compute again) a shard on disk that its checksum matches but that
+    rsolc.hdf5 refuses or whose layout is not a shard's."""
+    for first, count, path in shards:
+        if not path.exists():
+            continue
+        try:
+            _shard_layout(path, first, count)
+        except InputError as exc:
+            say(f"{path} is unusable ({exc.message}): computing it again")
+            path.unlink()
+            parts_folder.checksum_path(path).unlink(missing_ok=True)
+
+
+def _copy_shard(out: Any, path: Path, first: int, count: int, layout: _Layout) -> None:
+    """Curves ``first .. first + count - 1`` from a shard into the assembled file."""
+    from rsolc.hdf5 import open_hdf5
+
+    with open_hdf5(path, what="shard") as h:
+        if (h.attr("first", None), h.attr("count", None)) != (first, count):
+            raise h.error(f"is not the shard of curves {first}..{first + count - 1}")
+        if sorted(h.datasets) != list(layout):
+            raise h.error("holds other arrays than the first shard")
+        for name, (dtype, tail) in layout.items():
+            values = h.read(name, kinds=dtype.kind, shape=(count, *tail))
+            if dtype.kind != "S" and values.dtype != dtype:
+                raise h.error(f"has type {values.dtype}; expected {dtype}", name)
+            out[name][first : first + count] = values
+
+
 def _profiles(inputs: JobInputs) -> dict[str, Any]:
     """The profiles' contents, so that the file explains itself."""
     return {
-        k: Path(getattr(inputs, k)).read_text(encoding="utf-8")
+        k: read_text(getattr(inputs, k), LIMITS["toml"], what=f"{k} profile")
         for k in ("materials", "telescope", "site")
     }
 
 
-__all__ = ["JobInputs", "run_shard", "simulate_dataset"]
+__all__ = ["JobInputs", "input_files", "prepare_job", "run_shard", "simulate_dataset"]

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from rsolc._version import __version__
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output
+from rsolc.reading import LIMITS, MAX_DEPTH, printable, read_text
 from rsolc.vocabulary import CLASS_NAMES, SERIES
 
 F64 = NDArray[np.float64]
@@ -37,6 +38,13 @@ RECORDING_VERSION = 1
 
 #: Columns of a plain CSV recording (other columns are ignored).
 CSV_COLUMNS = ("time", "counts")
+
+#: Largest magnitude of a count accepted (a 32-bit ADC gives at most 4.3e9).
+MAX_COUNTS = 1e15
+#: Largest magnitude of a time accepted, seconds (UNIX times are ~1.7e9).
+MAX_TIME_S = 1e10
+#: Largest YAML header of an ECSV recording, bytes (rsolc writes ~12 kB).
+MAX_ECSV_HEADER = 1 << 20
 
 #: Units of the known per-sample columns (astropy unit strings); see :func:`column_unit`.
 UNITS: dict[str, str] = {
@@ -306,12 +314,9 @@ def read_recording(path: str | Path, *, min_samples: int = 2) -> Recording:
         fewer than ``min_samples`` samples with counts.
     """
     p = Path(path)
-    if not p.is_file():
-        raise InputError("recording not found" if not p.exists() else "not a file", path=p)
-    try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not a text file (not UTF-8: {exc.reason})", path=p) from None
+    if not p.exists():
+        raise InputError("recording not found", path=p)
+    text = read_text(p, LIMITS["recording"], what="recording", bom=True)
     raw_times: list[str] | None = None
     if text.lstrip().startswith("# %ECSV"):
         rec = _read_ecsv(p, text)
@@ -337,13 +342,30 @@ def _check(
     time_text: Callable[[int], str],
 ) -> None:
     """The checks every recording passes, whatever its format."""
-    t = rec.time_s
-    if t.size == 0:
+    if rec.time_s.size == 0:
         raise InputError("no samples", path=path)
+    _check_times(rec.time_s, path, line_of, time_text)
+    _check_counts(rec, path, min_samples, line_of)
+
+
+def _check_times(
+    t: F64,
+    path: Path,
+    line_of: Callable[[int], int | None],
+    time_text: Callable[[int], str],
+) -> None:
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
         i = int(bad[0])
         raise InputError(f"time is not finite ({t[i]})", path=path, line=line_of(i))
+    bad = np.flatnonzero(np.abs(t) > MAX_TIME_S)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"time {t[i]:.6g} s is beyond {MAX_TIME_S:g} s (about 300 years)",
+            path=path,
+            line=line_of(i),
+        )
     if t.size > 1:
         step = np.diff(t)
         bad = np.flatnonzero(step <= 0.0)
@@ -359,14 +381,28 @@ def _check(
                     f"{time_text(i - 1)} on {prev_txt}"
                 )
             raise InputError(what, path=path, line=line_of(i))
-    finite = np.isfinite(rec.counts)
-    bad = np.flatnonzero(np.isinf(rec.counts))
+
+
+def _check_counts(
+    rec: Recording, path: Path, min_samples: int, line_of: Callable[[int], int | None]
+) -> None:
+    counts = rec.counts
+    bad = np.flatnonzero(np.isinf(counts))
     if bad.size:
         i = int(bad[0])
-        raise InputError(f"counts are infinite ({rec.counts[i]})", path=path, line=line_of(i))
-    n_good = int(finite.sum())
+        raise InputError(f"counts are infinite ({counts[i]})", path=path, line=line_of(i))
+    with np.errstate(invalid="ignore"):
+        bad = np.flatnonzero(np.abs(counts) > MAX_COUNTS)
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            f"counts of {counts[i]:.6g} are beyond {MAX_COUNTS:g} (no detector gives them)",
+            path=path,
+            line=line_of(i),
+        )
+    n_good = int(np.isfinite(counts).sum())
     if n_good == 0:
-        raise InputError(f"counts are all NaN or empty ({t.size} samples)", path=path)
+        raise InputError(f"counts are all NaN or empty ({counts.size} samples)", path=path)
     if n_good < min_samples:
         raise InputError(
             f"{n_good} samples with counts; at least {min_samples} are needed", path=path
@@ -391,21 +427,128 @@ def _ecsv_data_lines(text: str) -> list[int]:
     return numbers
 
 
+def _ecsv_header(rows: list[str], path: Path) -> tuple[str, list[int]]:
+    """The YAML of an ECSV header as astropy reads it from the same ``rows``
+    (the leading ``#`` lines, the mark and blank lines dropped, dedented),
+    with each line's number in the file; the ``%ECSV`` line is left blank
+    (it is no YAML)."""
+    import textwrap
+
+    lines: list[str] = []
+    numbers: list[int] = []
+    size = 0
+    for number, raw in enumerate(rows, start=1):
+        line = raw.strip()
+        if not line:
+            continue
+        if not line.startswith("#"):
+            break
+        body = line[1:]
+        if not body:
+            continue
+        size += len(body) + 1
+        if size > MAX_ECSV_HEADER:
+            raise InputError(
+                f"the ECSV header is larger than {MAX_ECSV_HEADER >> 10} KiB", path=path
+            )
+        lines.append("" if not numbers else body)
+        numbers.append(number)
+    return textwrap.dedent("\n".join(lines)), numbers
+
+
+_YAML_OPEN = (
+    "FlowSequenceStartToken",
+    "FlowMappingStartToken",
+    "BlockSequenceStartToken",
+    "BlockMappingStartToken",
+)
+_YAML_CLOSE = ("FlowSequenceEndToken", "FlowMappingEndToken", "BlockEndToken")
+
+
+def _check_ecsv_header(rows: list[str], path: Path) -> None:
+    """Refuse, before astropy loads it, an ECSV header that uses YAML anchors or
+    aliases (an alias bomb expands to gigabytes), nests deeper than MAX_DEPTH,
+    or declares column subtypes (multidimensional or JSON cells: astropy
+    allocates their declared shapes)."""
+    import yaml  # type: ignore[import-untyped,unused-ignore]
+
+    header, numbers = _ecsv_header(rows, path)
+    # libyaml's scanner is fast; where it fails, PyYAML's (astropy's) decides.
+    try:
+        problem = _header_problem(header, getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+    except yaml.YAMLError:
+        try:
+            problem = _header_problem(header, yaml.SafeLoader)
+        except yaml.YAMLError as exc:
+            what = getattr(exc, "problem", None) or "invalid YAML"
+            raise InputError(
+                f"not a readable ECSV table: bad YAML header ({what})", path=path
+            ) from None
+    if problem is not None:
+        message, index = problem
+        line = numbers[index] if 0 <= index < len(numbers) else None
+        raise InputError(f"ECSV header: {message}", path=path, line=line)
+
+
+def _header_problem(header: str, loader: Any) -> tuple[str, int] | None:
+    """What is refused in a YAML header and on which of its lines, or None."""
+    import yaml  # type: ignore[import-untyped,unused-ignore]
+
+    depth = 0
+    previous = ""
+    for token in yaml.scan(header, Loader=loader):
+        kind = type(token).__name__
+        line = int(token.start_mark.line)
+        if kind in ("AliasToken", "AnchorToken"):
+            return "YAML anchors and aliases (& and *) are not accepted", line
+        if kind in _YAML_OPEN:
+            depth += 1
+            if depth > MAX_DEPTH:
+                return f"nested more than {MAX_DEPTH} levels deep", line
+        elif kind in _YAML_CLOSE:
+            depth -= 1
+        elif kind == "ScalarToken" and previous == "KeyToken" and token.value == "subtype":
+            return "column subtypes (array or JSON cells) are not accepted", line
+        previous = kind
+    return None
+
+
+#: What astropy's ECSV reader raises on a damaged file (InconsistentTableError
+#: is a ValueError; a header of the wrong shape gives the others).
+_ECSV_ERRORS = (
+    ValueError,
+    TypeError,
+    KeyError,
+    AttributeError,
+    IndexError,
+    RecursionError,
+    Warning,
+)
+
+
 def _read_ecsv(path: Path, text: str) -> Recording:
     import warnings
 
     from astropy.table import Table  # type: ignore[import-untyped,unused-ignore]
     from astropy.units import UnitsWarning  # type: ignore[import-untyped,unused-ignore]
+    from astropy.utils.exceptions import (  # type: ignore[import-untyped,unused-ignore]
+        AstropyWarning,
+    )
 
+    # One split for the check and for astropy, so both see the same lines
+    # (and a list: a string without a line break would be taken for a file name).
+    rows = text.splitlines()
+    _check_ecsv_header(rows, path)
     try:
         with warnings.catch_warnings():
-            # A unit astropy does not know is kept as its string (what we
-            # return); the warning about it is not the user's problem here.
+            # Astropy's warnings about the file (a datatype ECSV does not
+            # allow, ...) are errors, one line like the others; but a unit
+            # astropy does not know is kept as its string (what we return).
+            warnings.simplefilter("error", AstropyWarning)
             warnings.simplefilter("ignore", UnitsWarning)
-            table = Table.read(text, format="ascii.ecsv")
-    except (ValueError, TypeError, KeyError) as exc:  # InconsistentTableError is a ValueError
-        message = " ".join(str(exc).split())
-        raise InputError(f"not a readable ECSV table: {message}", path=path) from None
+            table = Table.read(rows, format="ascii.ecsv")
+    except _ECSV_ERRORS as exc:
+        raise InputError(f"not a readable ECSV table: {printable(str(exc))}", path=path) from None
     names = list(table.colnames)
     missing = [c for c in ("time_s", "counts") if c not in names]
     if missing:
@@ -619,6 +762,13 @@ def _parse_times(
                     line=numbers[k],
                     column=column(k),
                 ) from None
+            if not abs(out[k]) <= MAX_TIME_S:
+                raise InputError(
+                    f"time: {s!r} is not finite or beyond {MAX_TIME_S:g} s",
+                    path=path,
+                    line=numbers[k],
+                    column=column(k),
+                )
         return out - out[0], None
     stamps: list[datetime] = []
     for k, s in enumerate(raw):

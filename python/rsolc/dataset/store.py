@@ -16,6 +16,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from rsolc.dataset.checks import (
+    check_labels,
+    check_values,
+    dataset_layout,
+    read_header,
+    read_rows,
+)
 from rsolc.dataset.draws import SimulationConfig
 from rsolc.dataset.recording import (
     Recording,
@@ -26,6 +33,7 @@ from rsolc.dataset.recording import (
     read_recording,
 )
 from rsolc.errors import InputError
+from rsolc.hdf5 import SIGNATURE, is_hdf5, open_hdf5
 from rsolc.physics.registry import EffectSetting, effects_from_json, effects_to_json
 from rsolc.vocabulary import CLASS_NAMES, SERIES
 
@@ -136,20 +144,6 @@ class Dataset(Mapping[str, Any]):
         return len(self.arrays) + 3
 
 
-def _datasets(f: Any) -> list[tuple[str, Any]]:
-    import h5py
-
-    found: list[tuple[str, Any]] = []
-    f.visititems(
-        lambda name, obj: found.append((name, obj)) if isinstance(obj, h5py.Dataset) else None
-    )
-    return sorted(found)
-
-
-def _decoded_attrs(f: Any) -> dict[str, Any]:
-    return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
-
-
 def write_dataset_attrs(out: Any, cfg: SimulationConfig, attrs: Mapping[str, Any]) -> None:
     """The attributes every dataset file carries (config, effects, and ``attrs``)."""
     for key, value in attrs.items():
@@ -159,26 +153,28 @@ def write_dataset_attrs(out: Any, cfg: SimulationConfig, attrs: Mapping[str, Any
 
 
 def read_dataset(path: str | Path) -> Dataset:
-    """Load a dataset file into memory (arrays and decoded attributes)."""
-    import h5py
+    """Load a dataset file into memory (arrays and decoded attributes).
 
+    The file is opened with :func:`rsolc.hdf5.open_hdf5` and its structure
+    checked (:mod:`rsolc.dataset.checks`, docs/formats.md) before any array
+    is read; the values are checked after.
+
+    Raises
+    ------
+    InputError
+        Not a readable rsolc dataset, naming the file and the path inside it.
+    """
     p = Path(path)
-    if not p.is_file():
-        raise InputError("dataset not found", path=p)
-    try:
-        f = h5py.File(p, "r")
-    except OSError as exc:
-        raise InputError(f"not an HDF5 file ({exc})", path=p) from None
-    with f:
-        if f.attrs.get("format") != "rsolc-dataset":
-            raise InputError("not an rsolc dataset (no format attribute)", path=p)
-        arrays: dict[str, Any] = {name: ds[...] for name, ds in _datasets(f)}
-        attrs = _decoded_attrs(f)
+    with open_hdf5(p) as h:
+        layout = dataset_layout(h)
+        arrays = read_rows(h, layout)
+        header = read_header(h, layout)
+    check_values(p, arrays, len(header.class_names))
     return Dataset(
         arrays=arrays,
-        attrs=attrs,
-        class_names=tuple(s.decode() for s in attrs["class_names"]),
-        config=SimulationConfig.from_json(attrs["config"]),
+        attrs=header.attrs,
+        class_names=header.class_names,
+        config=header.config,
         path=p,
     )
 
@@ -318,9 +314,6 @@ def _input_meta(attrs: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
 def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Recording:
     """One curve from a file: curve ``index`` of a dataset (HDF5) or a recording.
 
@@ -350,8 +343,8 @@ def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Rec
     if not p.is_file():
         raise InputError("file not found" if not p.exists() else "not a file", path=p)
     with p.open("rb") as fh:
-        head = fh.read(len(_HDF5_SIGNATURE))
-    if head != _HDF5_SIGNATURE:
+        head = fh.read(len(SIGNATURE))
+    if head != SIGNATURE:
         return read_recording(p, min_samples=min_samples)
     rec = dataset_curve(_dataset_row(p, index), 0)
     rec.meta["dataset_index"] = index
@@ -361,35 +354,22 @@ def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Rec
 
 def _dataset_row(path: Path, index: int) -> dict[str, Any]:
     """Curve ``index`` of a dataset as read_dataset's dict with one curve (N = 1)."""
-    import h5py
-
-    try:
-        f = h5py.File(path, "r")
-    except OSError as exc:
-        raise InputError(f"not a readable HDF5 file ({exc})", path=path) from None
-    with f:
-        if _text(f.attrs.get("format", "")) != "rsolc-dataset":
-            raise InputError("not an rsolc dataset (no format attribute)", path=path)
-        if "counts" not in f:
-            raise InputError("dataset has no 'counts'", path=path)
-        n = int(f["counts"].shape[0])
-        if not 0 <= index < n:
+    with open_hdf5(path) as h:
+        layout = dataset_layout(h)
+        if not 0 <= index < layout.n:
+            n = layout.n
             raise InputError(
                 f"--index {index} is out of range: the dataset has {n} curves (0..{n - 1})",
                 path=path,
             )
-        names: list[str] = []
-        f.visititems(
-            lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) else None
-        )
-        row: dict[str, Any] = {}
-        for name in names:
-            ds = f[name]
-            if name == "time_s" or ds.ndim == 0 or ds.shape[0] != n:
-                row[name] = ds[...]
-            else:
-                row[name] = ds[index : index + 1]
-        row["attrs"] = _decoded_attrs(f)
+        row: dict[str, Any] = read_rows(h, layout, slice(index, index + 1))
+        header = read_header(h, layout)
+        # Every curve's label and split (N bytes each), not only this one's.
+        labels, split = h.read("labels"), h.read("split")
+    check_values(path, row, len(header.class_names))
+    check_labels(path, labels, split, len(header.class_names))
+    row["attrs"] = header.attrs
+    row["class_names"] = header.class_names
     return row
 
 
@@ -402,13 +382,30 @@ def export_curve(
     simulate the curve again: the maneuver, axis, initial orientation, pass
     and window, the TLE set the pass was propagated from, and the profiles,
     mesh and material table by path, SHA-256 and (profiles) content.
+
+    Raises
+    ------
+    InputError
+        ``dataset`` is not an rsolc dataset (an ECSV, say), is damaged, or its
+        TLE file cannot be found.
     """
+    from rsolc.geometry.catalog import read_tle_bytes
     from rsolc.geometry.tle import read_tles
 
-    rec = load_curve(dataset, index)
-    tle_path = _dataset_inputs(Path(dataset)).get("tle")
+    p = Path(dataset)
+    if p.is_file() and not is_hdf5(p):
+        raise InputError(
+            "not an rsolc dataset (export-curve takes an HDF5 file written by rsolc simulate)",
+            path=p,
+        )
+    row = _dataset_row(p, index)
+    rec = dataset_curve(row, 0)
+    rec.meta["dataset_index"] = index
+    rec.source = p
+    tle_path = json.loads(row["attrs"].get("inputs", "{}")).get("tle")  # checked: str -> str
     epoch = float(rec.meta.get("tle_epoch_unix", float("nan")))
     if tle_path and Path(tle_path).is_file() and math.isfinite(epoch):
+        read_tle_bytes(tle_path)  # a regular file of bounded size, or a one-line error
         match = [t for t in read_tles(tle_path) if abs(t.epoch_unix - epoch) < 1e-3]
         if match:
             t = match[0]
@@ -426,14 +423,6 @@ def export_curve(
             path=dataset,
         )
     return rec.write(output, overwrite=overwrite)
-
-
-def _dataset_inputs(path: Path) -> dict[str, str]:
-    import h5py
-
-    with h5py.File(path, "r") as f:
-        raw = f.attrs.get("inputs", "{}")
-    return dict(json.loads(raw.decode() if isinstance(raw, bytes) else raw))
 
 
 __all__ = ["Dataset", "dataset_curve", "export_curve", "load_curve", "read_dataset"]

@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.errors import InputError
-from rsolc.geometry.catalog import FORMAT_VERSION, PassCatalog
+from rsolc.geometry.catalog import FORMAT_VERSION, PassCatalog, read_tle_bytes
 from rsolc.geometry.pass_search import find_passes
 from rsolc.radiometry.profiles import Site
 
@@ -121,10 +121,7 @@ def cached_passes(
         ``["cache_key"]`` set.
     """
     path = Path(tle_path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", path=path) from None
+    raw = read_tle_bytes(path)
     key = cache_key(raw, site, kw)
     directory = Path(cache_dir).expanduser() if cache_dir is not None else default_cache_dir()
     try:
@@ -134,11 +131,13 @@ def cached_passes(
             f"cannot create the cache directory: {exc.strerror}", path=directory
         ) from None
     target = directory / f"passes-{key}.h5"
+    if target.is_dir():
+        raise InputError("a pass-cache entry is a directory; remove it", path=target)
     if target.is_file():
         try:
             hit = PassCatalog.load(target)
         except InputError:
-            hit = None  # unreadable or old: recompute below
+            hit = None  # unreadable, damaged, hostile or old: recompute below
         if hit is not None and hit.metadata.get("cache_key") == key:
             return hit
     from rsolc.geometry.tle import read_tles
@@ -149,5 +148,10 @@ def cached_passes(
         tle_file=path.name, tle_file_sha256=hashlib.sha256(raw).hexdigest(), cache_key=key
     )
     catalog = dataclasses.replace(catalog, metadata=metadata)
-    catalog.save(target)
+    try:
+        catalog.save(target)
+    except OSError as exc:
+        raise InputError(
+            f"cannot write the pass cache: {exc.strerror or exc}", path=directory
+        ) from None
     return catalog

@@ -3,6 +3,8 @@ stored in HDF5 (see :mod:`rsolc.geometry.pass_search` for how passes are found).
 
 from __future__ import annotations
 
+import os
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -222,38 +224,55 @@ class PassCatalog:
         InputError
             The file cannot be read or is not a pass catalogue of this format.
         """
-        import h5py
+        from rsolc.hdf5 import open_hdf5
 
         p = Path(path)
-        try:
-            with h5py.File(p, "r") as f:
-                if f.attrs.get("kind") != "rsolc pass catalogue":
-                    raise InputError("not an rsolc pass catalogue", path=p)
-                version = int(f.attrs.get("format_version", -1))
-                if version != FORMAT_VERSION:
-                    raise InputError(
-                        f"pass catalogue format {version}, this rsolc reads "
-                        f"{FORMAT_VERSION}; recompute it",
-                        path=p,
-                    )
-                metadata: dict[str, str | int | float] = {}
-                for key, value in f.attrs.items():
-                    if key.startswith("meta/"):
-                        metadata[key[5:]] = _attr_value(value)
-                arrays: dict[str, Any] = {}
-                for name in SAMPLE_FIELDS:
-                    arrays[name] = f[f"samples/{name}"][()]
-                for name in PER_PASS_FIELDS:
-                    arrays[name] = f[f"passes/{name}"][()]
-                arrays["offsets"] = f["offsets"][()]
-        except OSError as exc:
-            raise InputError(f"cannot read pass catalogue: {exc}", path=p) from None
-        except KeyError as exc:
-            raise InputError(f"pass catalogue lacks a dataset ({exc})", path=p) from None
+        with open_hdf5(p, what="pass catalogue") as h:
+            if h.attr("kind", None) != "rsolc pass catalogue":
+                raise InputError("not an rsolc pass catalogue", path=p)
+            version = h.attr("format_version", -1)
+            if not isinstance(version, (int, np.integer)) or int(version) != FORMAT_VERSION:
+                raise InputError(
+                    f"pass catalogue format {version}, this rsolc reads "
+                    f"{FORMAT_VERSION}; recompute it",
+                    path=p,
+                )
+            metadata: dict[str, str | int | float] = {}
+            for key, value in h.attrs().items():
+                if key.startswith("meta/"):
+                    metadata[key[5:]] = _attr_value(value)
+            arrays = _read_arrays(h)
         try:
             return cls(metadata=metadata, **arrays)
         except ValueError as exc:
             raise InputError(f"inconsistent pass catalogue: {exc}", path=p) from None
+
+
+def _read_arrays(h: Any) -> dict[str, Any]:
+    """The catalogue's arrays (types and shapes checked before reading, values after)."""
+    n_samples = h.dataset("samples/t_unix", kinds="iuf", ndim=1).shape[0]
+    n_offsets = h.dataset("offsets", kinds="iu", ndim=1).shape[0]
+    if n_offsets < 1:
+        raise h.error("is empty; expected the P + 1 pass boundaries", "offsets")
+    specs: dict[str, tuple[str, tuple[int, ...]]] = {
+        f"samples/{name}": (
+            "iuf",
+            (n_samples, 3) if name in ("sun", "observer") else (n_samples,),
+        )
+        for name in SAMPLE_FIELDS
+    }
+    for name in PER_PASS_FIELDS:
+        specs[f"passes/{name}"] = ("iuf" if name == "tle_epoch_unix" else "iu", (n_offsets - 1,))
+    specs["offsets"] = ("iu", (n_offsets,))
+    arrays: dict[str, Any] = {}
+    for where, (kinds, shape) in specs.items():
+        values = h.read(where, kinds=kinds, shape=shape)
+        if values.dtype.kind == "f" and not np.isfinite(values).all():
+            raise h.error("holds non-finite values", where)
+        arrays[where.rsplit("/", 1)[-1]] = values
+    if arrays["tle_index"].size and arrays["tle_index"].min() < 0:
+        raise h.error("negative TLE index", "passes/tle_index")
+    return arrays
 
 
 def _attr_value(value: Any) -> str | int | float:
@@ -266,3 +285,36 @@ def _attr_value(value: Any) -> str | int | float:
     if isinstance(value, (str, int, float)):
         return value
     return str(value)
+
+
+# --------------------------------------------------------------------------- input files
+
+#: Largest TLE file read (the shipped 12-year history of one satellite is 0.6 MB).
+MAX_TLE_BYTES = 64 << 20
+
+
+def read_tle_bytes(path: str | Path) -> bytes:
+    """The bytes of a TLE file: a regular file of at most :data:`MAX_TLE_BYTES`.
+
+    Raises
+    ------
+    InputError
+        Missing, not a regular file (a FIFO, a device), too large or unreadable.
+    """
+    p = Path(path)
+    try:
+        fd = os.open(p, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as exc:
+        raise InputError(f"cannot read file: {exc.strerror}", path=p) from None
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise InputError("not a regular file", path=p)
+        if st.st_size > MAX_TLE_BYTES:
+            raise InputError(
+                f"{st.st_size} bytes; a TLE file may have at most {MAX_TLE_BYTES}", path=p
+            )
+        try:
+            return fh.read(MAX_TLE_BYTES + 1)
+        except OSError as exc:
+            raise InputError(f"cannot read file: {exc.strerror}", path=p) from None

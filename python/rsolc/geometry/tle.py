@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rsolc.errors import InputError
+from rsolc.reading import LIMITS, read_bytes
 
 __all__ = [
     "DEFAULT_MAX_GAP_DAYS",
@@ -235,10 +236,7 @@ def read_tles(path: str | Path) -> list[Tle]:
         names the file and the 1-based line.
     """
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", path=p) from None
+    raw = read_bytes(p, LIMITS["tle"])  # a regular file only, size-limited
     try:
         text = raw.decode("ascii")
     except UnicodeDecodeError as exc:

@@ -12,7 +12,7 @@ and backwards (accelerating and stabilizing swapped), and averages the two
 
 from __future__ import annotations
 
-import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,11 +24,23 @@ from numpy.typing import NDArray
 from rsolc import paths
 from rsolc.errors import InputError
 from rsolc.ml.preprocess import Preprocessing, prepare, resample
+from rsolc.reading import load_json
 
 if TYPE_CHECKING:
     from rsolc.dataset.recording import Recording
 
 F64 = NDArray[np.float64]
+
+#: Bounds on a model sidecar's values (docs/formats.md, "Limits on input files").
+MAX_CLASSES = 64
+MAX_LENGTH = 1_000_000
+MAX_RATE_HZ = 1e4
+#: A recording whose median sample interval is more than this many of the
+#: model's intervals (1 / rate_hz) is refused: it is not the curve the model
+#: was trained on, only an interpolation of a few points.
+MAX_STEP_FACTOR = 4.0
+
+_PREPROCESSING_KEYS = ("length", "rate_hz", "channels", "gap_fraction_train", "min_samples")
 
 
 def sidecar_path(model_path: str | Path) -> Path:
@@ -82,11 +94,14 @@ class Classifier:
 
         For a time-symmetric model, the mean of the network on the curve and,
         with accelerating and stabilizing swapped, on the curve played
-        backwards (all channels reversed, as in training)."""
+        backwards (all channels reversed, as in training). An output that is
+        not finite is an InputError, never a class."""
         p = self.forward(x, threads)
         if self.time_symmetric:
             back = self.forward(np.asarray(x)[:, ::-1, :], threads)
             p = 0.5 * (p + back[:, mirrored_labels(self.class_names)])
+        if not np.all(np.isfinite(p)):
+            raise InputError(f"the network {self.path.name} gave outputs that are not finite")
         return p
 
     def required_columns(self) -> tuple[str, ...]:
@@ -107,7 +122,9 @@ class Classifier:
                 f"{needed:.1f} s at {pre.rate_hz:g} Hz ({pre.length} samples)",
                 path=rec.source,
             )
-        counts = resample(time_s, np.asarray(rec.counts, dtype=np.float64), pre)[None, :]
+        raw_counts = np.asarray(rec.counts, dtype=np.float64)
+        _check_information(time_s, raw_counts, pre, rec.source)
+        counts = resample(time_s, raw_counts, pre)[None, :]
         series = {}
         for name in pre.ancillary:
             from rsolc.ml.preprocess import _SOURCES
@@ -124,38 +141,196 @@ class Classifier:
                 None, :
             ]
         try:
-            return prepare(counts, pre, series)
+            x = prepare(counts, pre, series)
         except InputError as exc:
             raise InputError(exc.message, path=rec.source) from None
+        if not np.all(np.isfinite(x)):
+            raise InputError("the prepared curve is not finite", path=rec.source)
+        return x
+
+
+def _check_information(time_s: F64, counts: F64, pre: Preprocessing, source: Any) -> None:
+    """Refuse a recording that carries no information for the model: counts
+    not finite or constant over the window the model sees, or sampled far more
+    coarsely than the model was trained on."""
+    window = time_s <= time_s[0] + (pre.length - 0.5) / pre.rate_hz
+    n = max(int(window.sum()), 2)
+    if time_s.size > 1:
+        step = float(np.median(np.diff(time_s[:n])))
+        if step > MAX_STEP_FACTOR / pre.rate_hz:
+            raise InputError(
+                f"the recording is sampled every {step:.4g} s (median); the model was "
+                f"trained at {pre.rate_hz:g} Hz and classifies curves sampled at least "
+                f"every {MAX_STEP_FACTOR / pre.rate_hz:g} s",
+                path=source,
+            )
+    c = counts[window]
+    if np.any(np.isinf(c)):
+        raise InputError("counts are not finite", path=source)
+    seen = c[np.isfinite(c)]
+    if seen.size and float(np.max(seen)) == float(np.min(seen)):
+        raise InputError(
+            f"the counts are constant ({seen[0]:g}) over the {pre.length / pre.rate_hz:g} s "
+            "the model sees: there is no light curve to classify",
+            path=source,
+        )
 
 
 def load_classifier(model_path: str | Path) -> Classifier:
-    """Load a model for prediction (no TensorFlow; nothing in the file is executed)."""
+    """Load a model for prediction (no TensorFlow; nothing in the file is executed).
+
+    The sidecar is checked (:func:`read_sidecar`) and so is its agreement
+    with the network: the input length and channels, and one class name
+    per output.
+    """
     from rsolc.ml.export import ExportedModel, load_exported
 
     p = Path(model_path)
     if not p.is_file():
         raise InputError("model file not found", path=p)
-    side = sidecar_path(p)
-    try:
-        meta = json.loads(side.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):
-        raise InputError(
-            f"not an rsolc model: {side.name} is missing or unreadable", path=p
-        ) from None
-    if not isinstance(meta, dict) or meta.get("format") != "rsolc-model":
-        raise InputError(f"not an rsolc model: {side.name} has no rsolc-model format", path=p)
+    meta = read_sidecar(p)
     weights = exported_path(p)
-    if not weights.is_file():
+    if not weights.exists():
         raise InputError(
             f"the exported weights {weights.name} are missing; run 'rsolc export-model {p}'", path=p
         )
+    pre = _preprocessing(meta["preprocessing"], p)
+    names = _class_names(meta["class_names"], p)
+    net = ExportedModel(load_exported(weights))
+    _check_agreement(net, pre, names, p)
+    return Classifier(p, meta, pre, names, net)
+
+
+def read_sidecar(model_path: str | Path) -> dict[str, Any]:
+    """A model's sidecar JSON (``MODEL.json``), read and checked.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable (within the JSON limits of :mod:`rsolc.reading`),
+        not an ``rsolc-model``, or a value of the wrong type or out of range:
+        class names, preprocessing, hyper-parameters.
+    """
+    p = Path(model_path)
+    side = sidecar_path(p)
+    if not side.exists():
+        raise InputError(f"not an rsolc model: {side.name} is missing or unreadable", path=p)
     try:
-        pre = Preprocessing.from_dict(meta["preprocessing"])
-        names = tuple(str(c) for c in meta["class_names"])
-    except (KeyError, TypeError) as exc:
-        raise InputError(f"not an rsolc model: bad sidecar ({exc})", path=p) from None
-    return Classifier(p, meta, pre, names, ExportedModel(load_exported(weights)))
+        meta = load_json(side, what="model sidecar")
+    except InputError as exc:
+        where = f" (line {exc.line})" if exc.line is not None else ""
+        raise InputError(f"not an rsolc model: {side.name}{where}: {exc.message}", path=p) from None
+    if not isinstance(meta, dict) or meta.get("format") != "rsolc-model":
+        raise InputError(f"not an rsolc model: {side.name} has no rsolc-model format", path=p)
+    version = meta.get("format_version", 1)
+    if type(version) is not int or version > 1:
+        raise _bad(side, "format_version", f"must be 1 (this rsolc reads 1), got {version!r}")
+    for key in ("preprocessing", "class_names"):
+        if key not in meta:
+            raise _bad(side, key, "is missing")
+    _preprocessing(meta["preprocessing"], p)
+    _class_names(meta["class_names"], p)
+    _check_hyper(meta.get("hyper", {}), side)
+    if not isinstance(meta.get("arch", ""), str):
+        raise _bad(side, "arch", f"must be a string, got {meta['arch']!r}")
+    return meta
+
+
+def _bad(side: Path, key: str, what: str) -> InputError:
+    return InputError(f"not an rsolc model: bad sidecar: {what}", path=side, key=key)
+
+
+def _is_int(value: Any) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _is_number(value: Any) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+    )
+
+
+def _class_names(value: Any, model: Path) -> tuple[str, ...]:
+    side = sidecar_path(model)
+    if not isinstance(value, list) or not 2 <= len(value) <= MAX_CLASSES:
+        raise _bad(side, "class_names", f"must be a list of 2 to {MAX_CLASSES} names")
+    for name in value:
+        if not isinstance(name, str) or not name.strip() or len(name) > 100:
+            raise _bad(side, "class_names", f"must be non-empty strings, got {name!r}")
+    if len(set(value)) != len(value):
+        raise _bad(side, "class_names", f"must be distinct, got {value}")
+    return tuple(value)
+
+
+def _preprocessing(value: Any, model: Path) -> Preprocessing:
+    """The sidecar's preprocessing, every value checked before it is used."""
+    side = sidecar_path(model)
+    if not isinstance(value, dict):
+        raise _bad(side, "preprocessing", "must be an object")
+    extra = sorted(set(value) - set(_PREPROCESSING_KEYS))
+    if extra:
+        raise _bad(side, "preprocessing", f"unknown keys {extra}")
+    default = Preprocessing()
+    length = value.get("length", default.length)
+    if not _is_int(length) or not 2 <= length <= MAX_LENGTH:
+        raise _bad(side, "preprocessing.length", f"must be an integer in [2, {MAX_LENGTH}]")
+    rate = value.get("rate_hz", default.rate_hz)
+    if not _is_number(rate) or not 0.0 < float(rate) <= MAX_RATE_HZ:
+        raise _bad(side, "preprocessing.rate_hz", f"must be a number in (0, {MAX_RATE_HZ:g}] Hz")
+    min_samples = value.get("min_samples", default.min_samples)
+    if not _is_int(min_samples) or not 2 <= min_samples <= length:
+        raise _bad(side, "preprocessing.min_samples", "must be an integer in [2, length]")
+    gaps = value.get("gap_fraction_train", default.gap_fraction_train)
+    if not _is_number(gaps) or not 0.0 <= float(gaps) < 1.0:
+        raise _bad(side, "preprocessing.gap_fraction_train", "must be a number in [0, 1)")
+    channels = value.get("channels", list(default.channels))
+    if not isinstance(channels, list) or not all(isinstance(c, str) for c in channels):
+        raise _bad(side, "preprocessing.channels", "must be a list of channel names")
+    try:
+        return Preprocessing(length, float(rate), tuple(channels), float(gaps), min_samples)
+    except InputError as exc:
+        raise _bad(side, "preprocessing.channels", exc.message) from None
+
+
+def _check_hyper(value: Any, side: Path) -> None:
+    """The hyper-parameters: names of :class:`~rsolc.ml.architectures.Hyper`,
+    finite numbers or booleans; time_reversal in [0, 1]."""
+    from dataclasses import fields
+
+    from rsolc.ml.architectures import Hyper
+
+    if not isinstance(value, dict):
+        raise _bad(side, "hyper", "must be an object")
+    known = {f.name for f in fields(Hyper)}
+    for key, item in value.items():
+        if key not in known:
+            raise _bad(side, f"hyper.{key}", f"unknown; expected one of {', '.join(sorted(known))}")
+        if not (isinstance(item, bool) or _is_number(item)):
+            raise _bad(side, f"hyper.{key}", f"must be a finite number, got {item!r}")
+    reversal = value.get("time_reversal", 0.0)
+    if isinstance(reversal, bool) or not 0.0 <= float(reversal) <= 1.0:
+        raise _bad(side, "hyper.time_reversal", f"must be in [0, 1], got {reversal!r}")
+
+
+def _check_agreement(net: Any, pre: Preprocessing, names: tuple[str, ...], model: Path) -> None:
+    """The sidecar and the network describe the same model."""
+    side = sidecar_path(model)
+    time, channels = net.input_shape
+    if time is not None and time != pre.length:
+        raise _bad(side, "preprocessing.length", f"is {pre.length}; the network takes {time}")
+    if channels is not None and channels != len(pre.channels):
+        raise _bad(
+            side,
+            "preprocessing.channels",
+            f"names {len(pre.channels)} channels; the network takes {channels}",
+        )
+    outputs = net.output_size(pre.length, len(pre.channels))
+    if outputs != len(names):
+        raise _bad(
+            side, "class_names", f"names {len(names)} classes; the network has {outputs} outputs"
+        )
 
 
 def candidate_classifiers(model: str | Path | None = None) -> tuple[Classifier, ...]:

@@ -186,10 +186,10 @@ def evaluate_splits(
     from rsolc.dataset.draws import stratified_split
     from rsolc.dataset.store import read_dataset
     from rsolc.ml.architectures import Hyper
-    from rsolc.ml.classifier import sidecar_path
+    from rsolc.ml.classifier import read_sidecar
     from rsolc.ml.training import export_model, train
 
-    meta = json.loads(sidecar_path(model).read_text(encoding="utf-8"))
+    meta = read_sidecar(model)
     hyper = Hyper(**meta["hyper"])
     labels = read_dataset(dataset)["labels"]
     runs = []

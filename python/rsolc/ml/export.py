@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
+import tokenize
 import zipfile
 import zlib
 from pathlib import Path
@@ -31,6 +33,7 @@ from numpy.typing import NDArray
 from rsolc import _core
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output
+from rsolc.reading import LIMITS, parse_json, regular_file
 
 FORMAT = "rsolc-nn"
 VERSION = 1
@@ -109,6 +112,9 @@ _READ_ERRORS = (
     NotImplementedError,
     zipfile.BadZipFile,
     zlib.error,
+    SyntaxError,  # numpy parses a damaged .npy header
+    tokenize.TokenError,
+    RuntimeError,  # an encrypted member
 )
 
 
@@ -358,8 +364,68 @@ def save_exported(layers: Layers, path: str | Path) -> None:
         np.savez_compressed(f, allow_pickle=False, spec=np.array(text), **arrays)
 
 
+#: Most members (arrays) in a network file.
+MAX_MEMBERS = 1000
+#: Most bytes the arrays of a network file may declare, in all: the smaller
+#: of this and :data:`MAX_EXPANSION` times the file's size (plus 1 MiB).
+MAX_ARRAY_BYTES = 256 << 20
+#: Float weights compress less than 2x; 32x leaves room for sparse ones.
+MAX_EXPANSION = 32
+
+
+def _member_bytes(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> int:
+    """The bytes an ``.npy`` member declares (from its header, nothing else read);
+    refused unless that is exactly what the member holds. A member that is
+    not an array counts its size."""
+    fmt = np.lib.format
+    with archive.open(info) as fp:
+        if fp.read(len(fmt.MAGIC_PREFIX)) != fmt.MAGIC_PREFIX:
+            return info.file_size  # not an array: refused by name once read
+        fp.seek(0)
+        version = fmt.read_magic(fp)
+        if version == (1, 0):
+            shape, _, dtype = fmt.read_array_header_1_0(fp)
+        elif version == (2, 0):
+            shape, _, dtype = fmt.read_array_header_2_0(fp)
+        else:
+            raise ValueError(f"{info.filename}: unsupported .npy version {version}")
+        header = fp.tell()
+    if dtype.hasobject or dtype.itemsize == 0:
+        raise ValueError(f"{info.filename}: arrays of {dtype} are not accepted")
+    declared = math.prod(shape) * dtype.itemsize
+    if declared + header != info.file_size:
+        raise ValueError(
+            f"{info.filename}: its header declares {declared} bytes of data "
+            f"(shape {shape}), the member holds {info.file_size - header}"
+        )
+    return declared
+
+
+def _check_npz_sizes(path: Path) -> None:
+    """Refuse, before anything is allocated, a file whose arrays declare more
+    bytes than the cap (a small file of compressed zeros can declare
+    gigabytes) or whose headers disagree with their members' sizes."""
+    size = regular_file(path, what="network file", limit=LIMITS["npz"])
+    cap = min(MAX_ARRAY_BYTES, MAX_EXPANSION * size + (1 << 20))
+    with open(path, "rb") as f:
+        if f.read(len(np.lib.format.MAGIC_PREFIX)) == np.lib.format.MAGIC_PREFIX:
+            raise InputError("not an rsolc network file (.npz): a single .npy array", path=path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = archive.infolist()
+            if len(members) > MAX_MEMBERS:
+                raise ValueError(f"{len(members)} members (at most {MAX_MEMBERS})")
+            if sum(m.file_size for m in members) > cap:
+                raise ValueError(f"its arrays declare more than {cap} bytes")
+            for info in members:
+                _member_bytes(archive, info)
+    except _READ_ERRORS as error:
+        raise InputError(f"not a readable rsolc network file (.npz): {error}", path=path) from None
+
+
 def _read_npz(path: Path) -> dict[str, NDArray[Any]]:
     """Every array of an ``.npz`` file, by name; nothing in it is executed."""
+    _check_npz_sizes(path)
     try:
         # Opened here so that it is closed even when np.load fails on a
         # damaged zip; allow_pickle=False: object arrays are refused, not run.
@@ -385,9 +451,10 @@ def _read_spec(arrays: dict[str, NDArray[Any]], path: Path) -> list[Any]:
     if spec_array is None or spec_array.shape != () or spec_array.dtype.kind != "U":
         raise InputError("not an rsolc network file: no 'spec' string", path=path)
     try:
-        spec = json.loads(str(spec_array[()]))
-    except json.JSONDecodeError as error:
-        raise InputError(f"'spec' is not valid JSON: {error}", path=path) from None
+        spec = parse_json(str(spec_array[()]))
+    except InputError as error:
+        message = error.message.removeprefix("invalid JSON: ")
+        raise InputError(f"'spec' is not valid JSON: {message}", path=path) from None
     if not isinstance(spec, dict) or spec.get("format") != FORMAT:
         raise InputError(f"not an rsolc network file: 'format' is not {FORMAT!r}", path=path)
     if spec.get("version") != VERSION:
@@ -441,7 +508,7 @@ def load_exported(path: str | Path) -> Layers:
         type, key or shape; the message names it.
     """
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise InputError("no such file", path=path)
     arrays = _read_npz(path)
     entries = _read_spec(arrays, path)
@@ -491,6 +558,21 @@ class ExportedModel:
     def input_shape(self) -> tuple[int | None, int | None]:
         """(time, channels) per sample; None where any is accepted."""
         return self._model.input_shape
+
+    def output_size(self, time: int, channels: int) -> int:
+        """Outputs per sample (classes) for inputs of shape (time, channels).
+
+        Raises
+        ------
+        InputError
+            The network does not take inputs of that shape.
+        """
+        try:
+            return int(self._model.output_size(time, channels))
+        except ValueError as error:
+            raise InputError(
+                f"the network does not take ({time}, {channels}) inputs: {error}"
+            ) from None
 
     def predict(self, x: Any, *, threads: int = 0) -> NDArray[np.float64]:
         """The network's output for a batch.

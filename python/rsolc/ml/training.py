@@ -229,6 +229,24 @@ def _fresh_noise_telescope(data: Dataset, dataset: str | Path) -> Any:
     return _telescope_of(data)
 
 
+def _check_enough_curves(
+    train_idx: NDArray[np.int64],
+    fit_idx: NDArray[np.int64],
+    val_idx: NDArray[np.int64],
+    fraction: float,
+    dataset: str | Path,
+) -> None:
+    """Early stopping needs curves to fit and curves to validate on (checked
+    before TensorFlow is imported)."""
+    if fit_idx.size == 0 or val_idx.size == 0:
+        raise InputError(
+            f"too few curves to train: the training split holds {train_idx.size}, of which "
+            f"{val_idx.size} for validation ({fraction:.0%} of each class, rounded) and "
+            f"{fit_idx.size} to fit; both need at least one (simulate more curves)",
+            path=dataset,
+        )
+
+
 def train(
     dataset: str | Path,
     output: str | Path,
@@ -277,6 +295,7 @@ def train(
     pre = Preprocessing(length=counts.shape[1], rate_hz=cfg.rate_hz, channels=ARCH_CHANNELS[arch])
     train_idx = np.flatnonzero(split == 0)
     fit_idx, val_idx = split_validation(labels, train_idx, hp.validation_fraction, seed)
+    _check_enough_curves(train_idx, fit_idx, val_idx, hp.validation_fraction, dataset)
     mirror = mirrored_labels(names)
     telescope = _fresh_noise_telescope(data, dataset) if hp.fresh_noise else None
     import keras
@@ -346,9 +365,13 @@ def train(
 
 def _save(model: Any, out: Path, meta: dict[str, Any]) -> None:
     with atomic_output(out, overwrite=True) as tmp:
+        # Keras insists on a .keras name; that second temporary goes too if saving fails.
         keras_tmp = tmp.with_suffix(".keras")
-        model.save(keras_tmp)
-        os.replace(keras_tmp, tmp)
+        try:
+            model.save(keras_tmp)
+            os.replace(keras_tmp, tmp)
+        finally:
+            keras_tmp.unlink(missing_ok=True)
     with atomic_output(sidecar_path(out), overwrite=True) as tmp:
         tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import astuple, dataclass
 from pathlib import Path
 from typing import Any
@@ -12,19 +11,22 @@ from numpy.typing import NDArray
 
 from rsolc.config import Field, load_toml, validate_table
 from rsolc.errors import InputError
+from rsolc.reading import load_json
 
 PARAMETER_NAMES: tuple[str, ...] = ("n", "k", "sigma", "psi", "omega", "B", "rho_d", "rho_v")
 
-# Physical validity, not fit bounds: a fit may use narrower ones.
+# Physical validity, not fit bounds: a fit may use narrower ones. The upper
+# bounds lie far beyond any real surface (and the fit boxes); they keep the
+# engine's arithmetic finite (docs/formats.md, "Limits on input files").
 _FIELDS = (
-    Field("n", minimum=0.0, exclusive_minimum=True),
-    Field("k", minimum=0.0),
-    Field("sigma", minimum=0.0, exclusive_minimum=True),
-    Field("psi", minimum=0.0, exclusive_minimum=True, unit="rad"),
-    Field("omega", minimum=0.0, exclusive_minimum=True, unit="rad"),
-    Field("B", minimum=0.0),
-    Field("rho_d", minimum=0.0, unit="sr^-1"),
-    Field("rho_v", minimum=0.0, unit="sr^-1"),
+    Field("n", minimum=0.0, limit=1e3, exclusive_minimum=True),
+    Field("k", minimum=0.0, limit=1e3),
+    Field("sigma", minimum=0.0, limit=1e3, exclusive_minimum=True),
+    Field("psi", minimum=0.0, limit=1e3, exclusive_minimum=True, unit="rad"),
+    Field("omega", minimum=0.0, limit=1e3, exclusive_minimum=True, unit="rad"),
+    Field("B", minimum=0.0, limit=1e6),
+    Field("rho_d", minimum=0.0, limit=1e3, unit="sr^-1"),
+    Field("rho_v", minimum=0.0, limit=1e3, unit="sr^-1"),
 )
 
 
@@ -100,27 +102,41 @@ def load_material_table(path: str | Path) -> MaterialTable:
         raise InputError("expected at least one [materials.NAME] table", path=p, key="materials")
     names, materials, sources = [], [], []
     for name, entry in mats.items():
-        where = f"materials.{name}"
-        if not isinstance(entry, dict):
-            raise InputError("expected a table", path=p, key=where)
-        if "file" in entry:
-            extra = set(entry) - {"file", "source"}
-            if extra:
-                raise InputError(
-                    f"a material given by file takes no other parameters, got {sorted(extra)}",
-                    path=p,
-                    key=where,
-                )
-            json_path = (p.parent / str(entry["file"])).resolve()
-            data = _read_json(json_path)
-            materials.append(BeardMaxwell.from_mapping(data, name, json_path))
-            sources.append(str(entry.get("source", json_path.name)))
-        else:
-            validate_table(entry, where, _FIELDS, p, allow_extra=("source",))
-            materials.append(BeardMaxwell.from_mapping(entry, where, p))
-            sources.append(str(entry.get("source", "")))
+        material, source = _table_entry(p, name, entry)
         names.append(name)
+        materials.append(material)
+        sources.append(source)
     return MaterialTable(tuple(names), tuple(materials), tuple(sources))
+
+
+def _table_entry(p: Path, name: str, entry: Any) -> tuple[BeardMaxwell, str]:
+    """One ``[materials.NAME]`` table: its material and its source text."""
+    where = f"materials.{name}"
+    if not isinstance(entry, dict):
+        raise InputError("expected a table", path=p, key=where)
+    source = entry.get("source", None)
+    if source is not None and not isinstance(source, str):
+        raise InputError(f"expected a string, got {source!r}", path=p, key=f"{where}.source")
+    if "file" not in entry:
+        validate_table(entry, where, _FIELDS, p, allow_extra=("source",))
+        return BeardMaxwell.from_mapping(entry, where, p), "" if source is None else source
+    extra = set(entry) - {"file", "source"}
+    if extra:
+        raise InputError(
+            f"a material given by file takes no other parameters, got {sorted(extra)}",
+            path=p,
+            key=where,
+        )
+    file = entry["file"]
+    if not isinstance(file, str) or not file:
+        raise InputError(
+            f"expected the path of a JSON file, got {file!r}", path=p, key=f"{where}.file"
+        )
+    json_path = (p.parent / file).resolve()
+    data = _read_json(json_path)
+    return BeardMaxwell.from_mapping(data, name, json_path), (
+        json_path.name if source is None else source
+    )
 
 
 def read_material_json(path: str | Path) -> BeardMaxwell:
@@ -130,14 +146,9 @@ def read_material_json(path: str | Path) -> BeardMaxwell:
 
 
 def _read_json(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"cannot read material file: {exc.strerror}", path=path) from None
-    except json.JSONDecodeError as exc:
-        raise InputError(
-            f"invalid JSON: {exc.msg}", path=path, line=exc.lineno, column=exc.colno
-        ) from None
+    # NaN is allowed in the keys besides the eight (a fit's metrics); the
+    # eight themselves must be finite numbers (validate_table).
+    data = load_json(path, what="material file", allow_nan=True)
     if not isinstance(data, dict):
         raise InputError("expected a JSON object with the eight parameters", path=path)
     return data

@@ -24,8 +24,13 @@ from numpy.typing import NDArray
 
 from rsolc.errors import InputError
 from rsolc.fileio import atomic_output
+from rsolc.reading import LIMITS, read_text
 
 STANDARD_COLUMNS = ("theta_i", "phi_i", "theta_r", "phi_r", "brdf")
+#: Largest BRDF value accepted, sr^-1 (a mirror-like specular peak is ~1e5).
+MAX_BRDF = 1e8
+#: Largest weight accepted (weights are relative; this keeps Eq. 8 finite).
+MAX_WEIGHT = 1e12
 F64 = NDArray[np.float64]
 
 
@@ -109,8 +114,12 @@ def _row_problem(row: NDArray[np.float64], names: tuple[str, ...]) -> tuple[str,
             )
     if row[4] < 0.0:
         return "negative brdf", f"brdf = {row[4]:g} is negative"
+    if row[4] > MAX_BRDF:
+        return f"brdf above {MAX_BRDF:g}", f"brdf = {row[4]:g} sr^-1 is above {MAX_BRDF:g}"
     if len(row) > 5 and row[5] < 0.0:
         return "negative weight", f"weight = {row[5]:g} is negative"
+    if len(row) > 5 and row[5] > MAX_WEIGHT:
+        return f"weight above {MAX_WEIGHT:g}", f"weight = {row[5]:g} is above {MAX_WEIGHT:g}"
     return None
 
 
@@ -263,12 +272,7 @@ def write_standard_csv(meas: BrdfMeasurements, path: str | Path, header: str = "
 
 
 def _read_text(p: Path) -> str:
-    try:
-        return p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read file: {exc.strerror}", path=p) from None
-    except UnicodeDecodeError as exc:
-        raise InputError(f"not UTF-8 text ({exc.reason})", path=p) from None
+    return read_text(p, LIMITS["measurements"])
 
 
 def _make(
