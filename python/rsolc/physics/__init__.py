@@ -2,13 +2,13 @@
 
 Each effect module registers its :class:`~rsolc.physics.registry.Effect` when
 imported; this package imports them all, so ``known_effects()`` sees every
-one. No effect is registered yet (issue 11 adds them); the registry, the
-parsing and the round trip through configurations, datasets and recordings
-are in place and tested.
+one. Effects so far: ``scintillation`` (noise stage), ``time_offset``
+(geometry stage); docs/physics.md §12–13.
 """
 
 from __future__ import annotations
 
+from rsolc.physics import scintillation, time_offset
 from rsolc.physics.registry import (
     STAGES,
     Effect,
@@ -35,4 +35,6 @@ __all__ = [
     "parse_effects",
     "register",
     "registered",
+    "scintillation",
+    "time_offset",
 ]

@@ -149,7 +149,8 @@ class EffectSetting:
         return {"name": self.name, "params": self.values}
 
     def __str__(self) -> str:
-        return ":".join([self.name, *(f"{k}={v:.17g}" for k, v in self.params)])
+        # repr of a float is the shortest text that reads back to the same value.
+        return ":".join([self.name, *(f"{k}={float(v)!r}" for k, v in self.params)])
 
 
 _REGISTRY: dict[str, Effect] = {}

@@ -41,6 +41,10 @@ from rsolc.reference.brdf import (
     brdf_residual,
     fresnel_reflectance,
 )
+from rsolc.reference.effects import (
+    scintillation_variance,
+    shifted_linear,
+)
 from rsolc.reference.lightcurve import (
     apparent_magnitude,
     reflected_intensity,
@@ -93,6 +97,8 @@ __all__ = [
     "rng_uniform",
     "rodrigues",
     "rotate_to_mesh_frame",
+    "scintillation_variance",
+    "shifted_linear",
     "sky_electron_rate",
     "splitmix64",
     "standard_normal",

@@ -1,0 +1,51 @@
+"""NumPy twins of the optional physics effects (rsolc.physics), written
+independently of them: plain per-sample arithmetic, no shared code."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from rsolc.reference._common import FloatArray
+from rsolc.reference.radiometry import air_mass
+
+
+def scintillation_variance(
+    mean_e: ArrayLike,
+    zenith_rad: ArrayLike,
+    aperture_m: float,
+    exposure_s: float,
+    height_m: float,
+    c_y: float,
+) -> FloatArray:
+    """The variance scintillation adds to each sample, e^2: mu^2 sigma_I^2 with
+    Young's sigma_I^2 = 1e-5 C_Y^2 D^-4/3 t^-1 X^3 exp(-2h / 8000 m)."""
+    mu = np.asarray(mean_e, dtype=np.float64).ravel()
+    x = air_mass(np.asarray(zenith_rad, dtype=np.float64).ravel())
+    out = np.empty_like(mu)
+    for i in range(mu.size):
+        sigma2 = (
+            1e-5
+            * c_y
+            * c_y
+            * math.pow(aperture_m, -4.0 / 3.0)
+            / exposure_s
+            * x[i] ** 3
+            * math.exp(-2.0 * height_m / 8000.0)
+        )
+        out[i] = mu[i] * mu[i] * sigma2
+    return out.reshape(np.shape(mean_e))
+
+
+def shifted_linear(times_s: ArrayLike, values: ArrayLike, at_s: ArrayLike) -> FloatArray:
+    """One series sampled at increasing ``times_s``, evaluated at ``at_s`` by linear
+    interpolation and linear extension past the ends (the clock-offset geometry)."""
+    t = np.asarray(times_s, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    out = np.empty(np.size(at_s))
+    for j, a in enumerate(np.asarray(at_s, dtype=np.float64)):
+        k = 0 if a < t[1] else min(int(np.searchsorted(t, a, side="right")) - 1, t.size - 2)
+        out[j] = v[k] + (v[k + 1] - v[k]) * (a - t[k]) / (t[k + 1] - t[k])
+    return out
