@@ -62,6 +62,9 @@ class Geometry:
         Apparent angular rate across the sky (streaking).
     illumination : ndarray (C, T)
         Fraction of the solar disc seen from the satellite, in [0, 1].
+    sun_altitude_rad : ndarray (C, T) or None
+        The Sun's altitude at the site, where known (passes); effects that
+        need it (twilight_sky) refuse a geometry without it.
     """
 
     times_s: F64
@@ -71,6 +74,7 @@ class Geometry:
     zenith_rad: F64
     angular_rate_rad_s: F64
     illumination: F64
+    sun_altitude_rad: F64 | None = None
 
     @property
     def shape(self) -> tuple[int, int]:

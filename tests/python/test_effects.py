@@ -160,3 +160,97 @@ def test_effects_declare_their_parameters() -> None:
 def test_golden_curves_without_effects_still_hold() -> None:
     for case in CASES.values():
         assert np.isfinite(golden_curve(case)["electrons"]).all()
+
+
+# --------------------------------------------------------------------------- twilight_sky
+
+
+@pytest.mark.parametrize(
+    ("depression", "m_v"), [(6, 13.30), (8, 15.88), (10, 18.00), (12, 19.67), (15, 21.32)]
+)
+def test_twilight_magnitude_matches_the_reference_values(depression: float, m_v: float) -> None:
+    from rsolc.physics.twilight_sky import twilight_magnitude
+
+    assert float(twilight_magnitude(depression)) == pytest.approx(m_v, abs=0.006)
+
+
+def test_twilight_fades_monotonically_past_the_fit() -> None:
+    from rsolc.physics.twilight_sky import sky_flux_ratio, twilight_magnitude
+
+    d = np.linspace(5.0, 30.0, 251)
+    assert np.all(np.diff(twilight_magnitude(d)) > 0)
+    ratio = sky_flux_ratio(np.radians(-d), 21.0, 1.0)
+    assert np.all(np.diff(ratio) < 0) and ratio[-1] == pytest.approx(1.0, abs=0.05)
+
+
+def _core_dicts(engine: Engine) -> tuple[dict[str, float], dict[str, float]]:  # noqa: F811
+    def plain(obj: object) -> dict[str, float]:
+        return {
+            k: float(getattr(obj, k)) for k in dir(obj) if not k.startswith("_") and k != "validate"
+        }
+
+    return plain(engine.telescope.to_core()), plain(engine.site.atmosphere())
+
+
+def test_twilight_sky_raises_the_background_as_the_twin_computes(engine: Engine) -> None:  # noqa: F811
+    from rsolc import _core
+    from rsolc.attitude.maneuvers import Maneuver, to_mesh_frame
+    from rsolc.attitude.models import BodyFixed
+    from rsolc.geometry.synthetic import overhead_pass
+    from rsolc.pipeline import Geometry, simulate_curves
+
+    g = overhead_pass(altitude_km=600.0, max_elevation_deg=50.0)
+    m, axis, r0 = Maneuver("tumbling", omega0_deg_s=8.0), np.array([0.0, 0.0, 1.0]), np.eye(3)
+    n = g.t_s.size
+    altitude = np.radians(np.linspace(-7.0, -13.0, n))  # civil to nautical twilight
+    geometry = Geometry(
+        times_s=g.t_s,
+        sun=to_mesh_frame(m, axis, r0, g.t_s, g.sun)[None],
+        observer=to_mesh_frame(m, axis, r0, g.t_s, g.observer)[None],
+        range_m=g.range_km[None] * 1e3,
+        zenith_rad=np.radians(90.0 - g.elevation_deg)[None],
+        angular_rate_rad_s=np.radians(g.angular_rate_deg_s)[None],
+        illumination=np.ones((1, n)),
+        sun_altitude_rad=altitude[None],
+    )
+
+    def run(physics: str) -> object:
+        return simulate_curves(
+            engine.model,
+            engine.telescope,
+            engine.site,
+            geometry,
+            [BodyFixed()],
+            seed=1,
+            effects=parse_effects(physics),
+        ).signal
+
+    off, on = run(""), run("twilight_sky:scale=2")
+    tel, atm = _core_dicts(engine)
+    twin = reference.twilight_sky_rate(altitude, tel, atm, 2.0)
+    night = _core.sky_electron_rate(engine.telescope.to_core(), engine.site.atmosphere())
+    np.testing.assert_allclose(off.q_sky[0], night, rtol=1e-15)
+    np.testing.assert_allclose(on.q_sky[0], twin, rtol=1e-10)
+    assert twin[0] > 10 * night and twin[-1] < 3 * night  # bright at 7 deg, near night at 13
+    t = engine.telescope.integration_time_s
+    np.testing.assert_allclose(
+        on.variance[0] - off.variance[0], off.m_dl[0] * (twin - night) * t, rtol=1e-9
+    )
+    np.testing.assert_array_equal(on.mean, off.mean)
+    assert np.all(on.snr <= off.snr) and np.all(on.snr[off.snr > 0] < off.snr[off.snr > 0])
+
+
+def test_twilight_sky_scale_zero_changes_nothing(engine: Engine) -> None:  # noqa: F811
+    cfg = SimulationConfig(n_curves=3, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 3, cfg, *args)
+    zero = simulate_block(
+        0, 3, dataclasses.replace(cfg, effects=parse_effects("twilight_sky:scale=0")), *args
+    )
+    for key, value in plain.items():
+        assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
+
+
+def test_twilight_sky_needs_the_suns_altitude() -> None:
+    with pytest.raises(InputError, match="twilight_sky needs the Sun's altitude"):
+        _observe_synthetic("twilight_sky")

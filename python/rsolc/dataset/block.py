@@ -103,6 +103,7 @@ def simulate_block(
         zenith_rad=np.radians(90.0 - geo["elevation_deg"]),
         angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
         illumination=np.clip(geo["illumination"], 0.0, 1.0),
+        sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
     )
     lc = simulate_curves(
         model,

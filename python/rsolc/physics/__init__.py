@@ -3,12 +3,12 @@
 Each effect module registers its :class:`~rsolc.physics.registry.Effect` when
 imported; this package imports them all, so ``known_effects()`` sees every
 one. Effects so far: ``scintillation`` (noise stage), ``time_offset``
-(geometry stage); docs/physics.md §12–13.
+(geometry stage), ``twilight_sky`` (radiometry stage); docs/physics.md §12–14.
 """
 
 from __future__ import annotations
 
-from rsolc.physics import scintillation, time_offset
+from rsolc.physics import scintillation, time_offset, twilight_sky
 from rsolc.physics.registry import (
     STAGES,
     Effect,
@@ -37,4 +37,5 @@ __all__ = [
     "registered",
     "scintillation",
     "time_offset",
+    "twilight_sky",
 ]

@@ -67,6 +67,9 @@ def _hook(geometry: object, ctx: object) -> object:
         zenith_rad=at(geometry.zenith_rad),
         angular_rate_rad_s=np.maximum(at(geometry.angular_rate_rad_s), 0.0),
         illumination=np.clip(at(geometry.illumination), 0.0, 1.0),
+        sun_altitude_rad=(
+            None if geometry.sun_altitude_rad is None else at(geometry.sun_altitude_rad)
+        ),
     )
 
 

@@ -44,6 +44,7 @@ from rsolc.reference.brdf import (
 from rsolc.reference.effects import (
     scintillation_variance,
     shifted_linear,
+    twilight_sky_rate,
 )
 from rsolc.reference.lightcurve import (
     apparent_magnitude,
@@ -103,4 +104,5 @@ __all__ = [
     "splitmix64",
     "standard_normal",
     "structure_constant",
+    "twilight_sky_rate",
 ]

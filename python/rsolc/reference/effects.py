@@ -4,12 +4,13 @@ independently of them: plain per-sample arithmetic, no shared code."""
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from rsolc.reference._common import FloatArray
-from rsolc.reference.radiometry import air_mass
+from rsolc.reference.radiometry import air_mass, sky_electron_rate
 
 
 def scintillation_variance(
@@ -49,3 +50,25 @@ def shifted_linear(times_s: ArrayLike, values: ArrayLike, at_s: ArrayLike) -> Fl
         k = 0 if a < t[1] else min(int(np.searchsorted(t, a, side="right")) - 1, t.size - 2)
         out[j] = v[k] + (v[k + 1] - v[k]) * (a - t[k]) / (t[k + 1] - t[k])
     return out
+
+
+def twilight_sky_rate(
+    sun_altitude_rad: ArrayLike,
+    telescope: Mapping[str, float],
+    atmosphere: Mapping[str, float],
+    scale: float,
+) -> FloatArray:
+    """The sky rate (e-/pixel/s) under a twilight sky, per sample: the night sky
+    and Patat et al.'s zenith V twilight (continued past 15 deg along its slope)
+    summed as surface brightness, through the reference's Eq. 17-19."""
+    out = []
+    night = atmosphere["sky_brightness_mag_arcsec2"]
+    for alt in np.asarray(sun_altitude_rad, dtype=np.float64).ravel():
+        d = -math.degrees(alt)
+        x = min(d, 15.0) - 5.0
+        m_tw = 11.84 + 1.518 * x - 0.057 * x * x + max(d - 15.0, 0.0) * (1.518 - 0.114 * 10.0)
+        total = -2.5 * math.log10(10.0 ** (-0.4 * night) + scale * 10.0 ** (-0.4 * m_tw))
+        out.append(
+            sky_electron_rate(telescope, {**atmosphere, "sky_brightness_mag_arcsec2": total})
+        )
+    return np.asarray(out, dtype=np.float64).reshape(np.shape(sun_altitude_rad))
