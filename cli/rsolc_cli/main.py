@@ -84,11 +84,22 @@ cli.add_command(classify)
 cli.add_command(plot)
 
 
+#: Longest message printed: a value quoted from a damaged file may be megabytes.
+MAX_MESSAGE_CHARS = 2000
+
+
 def _one_line(text: str) -> str:
-    """The text on one line (line breaks become spaces; a one-line text is kept as is)."""
-    if "\n" not in text and "\r" not in text:
-        return text
-    return " ".join(part.strip() for part in text.splitlines() if part.strip())
+    """The text on one line: line breaks become spaces, other control characters
+    are escaped (a quoted file cannot drive the terminal) and it is cut to
+    MAX_MESSAGE_CHARS characters."""
+    if "\n" in text or "\r" in text:
+        text = " ".join(part.strip() for part in text.splitlines() if part.strip())
+    if not text.isprintable():
+        text = "".join(c if c.isprintable() else f"\\x{ord(c):02x}" for c in text)
+    if len(text) > MAX_MESSAGE_CHARS:
+        cut = len(text) - MAX_MESSAGE_CHARS
+        text = f"{text[:MAX_MESSAGE_CHARS]}... ({cut} more characters)"
+    return text
 
 
 def _engine_errors() -> tuple[type[BaseException], ...]:

@@ -216,7 +216,10 @@ class Hdf5File:
             if default is _MISSING:
                 raise self.error("missing attribute", where) from None
             return default
-        declared = max(_n_bytes(aid.shape or (), aid.dtype.itemsize), aid.get_storage_size())
+        try:
+            declared = max(_n_bytes(aid.shape or (), aid.dtype.itemsize), aid.get_storage_size())
+        except (OSError, ValueError, TypeError, RuntimeError) as exc:
+            raise self.error(f"cannot read attribute: {_one_line(exc)}", where) from None
         if declared > MAX_ATTRIBUTE_BYTES:
             raise self.error(
                 f"attribute declares {declared} bytes (at most {MAX_ATTRIBUTE_BYTES})", where

@@ -14,6 +14,7 @@ astropy is imported inside the functions, so importing this module is cheap.
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -516,6 +517,7 @@ def _header_problem(header: str, loader: Any) -> tuple[str, int] | None:
 #: What astropy's ECSV reader raises on a damaged file (InconsistentTableError
 #: is a ValueError; a header of the wrong shape gives the others).
 _ECSV_ERRORS = (
+    csv.Error,  # e.g. a field longer than the csv module's field limit
     ValueError,
     TypeError,
     KeyError,

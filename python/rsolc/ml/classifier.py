@@ -259,6 +259,9 @@ def _class_names(value: Any, model: Path) -> tuple[str, ...]:
     for name in value:
         if not isinstance(name, str) or not name.strip() or len(name) > 100:
             raise _bad(side, "class_names", f"must be non-empty strings, got {name!r}")
+        if not name.isprintable():
+            # A name is printed in the classify table: no line breaks or escapes.
+            raise _bad(side, "class_names", f"must be printable text, got {name!r}")
     if len(set(value)) != len(value):
         raise _bad(side, "class_names", f"must be distinct, got {value}")
     return tuple(value)

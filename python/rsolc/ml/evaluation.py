@@ -81,6 +81,8 @@ def evaluate(
     _check_independent(clf.meta, data, dataset)
     names = data.class_names
     test = np.flatnonzero((data.split if split is None else np.asarray(split)) == 1)
+    if test.size == 0:
+        raise InputError("the test split is empty: no curve to score", path=dataset)
     counts = data.counts[test].astype(np.float64)
     truth = data.labels[test].astype(np.int64)
     series = clf.preprocessing.dataset_series(data, test)
