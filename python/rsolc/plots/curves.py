@@ -23,7 +23,8 @@ def _finite_or_nan(values: np.ndarray) -> np.ndarray:
 
 
 def _curve_title(rec: Recording, title: str) -> str:
-    """The given title and a line with class, maneuver kind, omega0 and peak SNR."""
+    """The given title and a line with class, maneuver kind, omega0, peak SNR and
+    the optional physics the curve was simulated with."""
     meta = rec.meta
     parts: list[str] = []
     if meta.get("class"):
@@ -41,6 +42,10 @@ def _curve_title(rec: Recording, title: str) -> str:
         peak = float(np.nanmax(snr)) if np.isfinite(snr).any() else None
     if isinstance(peak, (int, float)):
         parts.append(f"peak SNR = {peak:.1f}")
+    effects = meta.get("effects")
+    if isinstance(effects, list) and effects:
+        names = [str(e.get("name")) for e in effects if isinstance(e, Mapping)]
+        parts.append(f"physics: {', '.join(names)}")
     lines = [title] if title else []
     if parts:
         lines.append("   ·   ".join(parts))
