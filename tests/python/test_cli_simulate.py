@@ -27,36 +27,11 @@ from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_SITE, DEFAULT_TLE, data_path
 
 from .conftest import TEST_DATA
 
-SPANS = (
-    ("2015-09-01T00:00:00Z", "2015-12-01T00:00:00Z"),
-    ("2015-06-01T00:00:00Z", "2016-06-01T00:00:00Z"),
-)
-
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [sys.executable, "-m", "rsolc_cli.main", *args], capture_output=True, text=True, check=False
     )
-
-
-def durations(job: JobInputs) -> np.ndarray:
-    from rsolc.geometry.catalog import PassCatalog
-
-    cat = PassCatalog.load(job.passes)
-    t = [cat.pass_arrays(i)["t_unix"] for i in range(cat.n_passes)]
-    return np.array([float(x[-1] - x[0]) if len(x) > 1 else 0.0 for x in t])
-
-
-@pytest.fixture(scope="session")
-def span(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
-    """--cache-dir, --start, --end of a span with >= 5 passes of >= 120 s."""
-    cache = tmp_path_factory.getbasetemp() / "rsolc-pass-cache"
-    cache.mkdir(exist_ok=True)
-    for start, end in SPANS:
-        job = prepare_job(start=start, end=end, cache_dir=str(cache))
-        if (durations(job) >= 120.0).sum() >= 5:
-            return ["--cache-dir", str(cache), "--start", start, "--end", end]
-    pytest.fail(f"no span in {SPANS} has 5 passes of 120 s")
 
 
 @pytest.fixture(scope="session")

@@ -40,7 +40,6 @@ from rsolc.geometry.tle import read_tles
 from rsolc.paths import DEFAULT_TLE, data_path
 
 from .conftest import REPO
-from .test_cli_simulate import SPANS, durations
 from .test_recording import fake_dataset
 
 N, T = 8, 1200
@@ -117,18 +116,6 @@ def write_base(path: Path) -> Path:
         f.attrs["profiles"] = json.dumps({k: f"[{k}]\nname = 'x'\n" for k in ("site",)})
         f.attrs["created_utc"] = "2024-03-01T12:00:00+00:00"
     return path
-
-
-@pytest.fixture(scope="module")
-def span(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
-    """--cache-dir, --start, --end as test_cli_simulate's (the same cached catalogue)."""
-    cache = tmp_path_factory.getbasetemp() / "rsolc-pass-cache"
-    cache.mkdir(exist_ok=True)
-    for start, end in SPANS:
-        job = prepare_job(start=start, end=end, cache_dir=str(cache))
-        if (durations(job) >= 120.0).sum() >= 5:
-            return ["--cache-dir", str(cache), "--start", start, "--end", end]
-    pytest.fail(f"no span in {SPANS} has 5 passes of 120 s")
 
 
 @pytest.fixture(scope="module")

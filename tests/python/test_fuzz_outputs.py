@@ -17,14 +17,12 @@ import errno
 import json
 import os
 import shutil
-import signal
 import stat
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import pytest
@@ -36,6 +34,7 @@ from rsolc_cli import main as cli_main
 from rsolc_cli.demo import mesh_info
 
 from .conftest import DATA
+from .harness import deadline
 
 IS_ROOT = os.geteuid() == 0
 TINY = ("--particles", "20", "--iterations", "2", "--quiet")
@@ -53,26 +52,6 @@ HINT = "(a bug; rerun with --debug or RSOLC_DEBUG=1 for the traceback)"
 
 
 # --------------------------------------------------------------------------- harness
-
-
-class Deadline(BaseException):
-    """Raised by the alarm; not an Exception, so the CLI's funnel lets it through."""
-
-
-@contextlib.contextmanager
-def deadline(seconds: float) -> Iterator[None]:
-    """Fail a call that runs longer than ``seconds`` (a hang is a failure too)."""
-
-    def _alarm(signum: int, frame: FrameType | None) -> None:
-        raise Deadline(f"still running after {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 @dataclass(frozen=True)

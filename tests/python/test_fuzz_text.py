@@ -20,19 +20,16 @@ bombs) run under a 2 GiB address-space limit.
 
 from __future__ import annotations
 
-import contextlib
 import io
 import json
 import os
 import resource
-import signal
 import subprocess
 import sys
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -52,6 +49,7 @@ from rsolc.reflectance.measurements import BrdfMeasurements, read_measurements
 from rsolc.reflectance.satellite import load_satellite
 
 from .conftest import DATA, REPO, TEST_DATA
+from .harness import deadline
 
 CSV = DATA / "samples" / "sample_0.csv"
 ECSV = DATA / "samples" / "sample_0.ecsv"
@@ -95,26 +93,6 @@ HUGE_INT = "9" * 5000
 
 
 # --------------------------------------------------------------------------- harness
-
-
-class Deadline(BaseException):
-    """Raised by the alarm (not an Exception, so no reader can swallow it)."""
-
-
-@contextlib.contextmanager
-def deadline(seconds: float) -> Iterator[None]:
-    """A call that runs longer than ``seconds`` fails (a hang is a failure)."""
-
-    def _alarm(signum: int, frame: FrameType | None) -> None:
-        raise Deadline(f"still running after {seconds} s")
-
-    previous = signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def outcome(read: Callable[[], Any], seconds: float = 20.0) -> tuple[Any, str | None]:

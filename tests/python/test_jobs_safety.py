@@ -23,23 +23,9 @@ from rsolc.dataset.parts import output_lock
 from rsolc.dataset.store import read_dataset
 from rsolc.errors import InputError
 
-from .test_cli_simulate import SPANS, durations
-
 # 16 shards of 250 curves (the command's shard size) at 1 Hz: a few seconds per shard.
 BIG = ["-q", "-n", "4000", "--rate", "1", "--seed", "5", "--workers", "2"]
 LOCKED = re.compile(r"^rsolc: error: .*: another rsolc run is writing this output")
-
-
-@pytest.fixture(scope="module")
-def span(tmp_path_factory: pytest.TempPathFactory) -> list[str]:
-    """--cache-dir, --start, --end as test_cli_simulate's (the same cached catalogue)."""
-    cache = tmp_path_factory.getbasetemp() / "rsolc-pass-cache"
-    cache.mkdir(exist_ok=True)
-    for start, end in SPANS:
-        job = prepare_job(start=start, end=end, cache_dir=str(cache))
-        if (durations(job) >= 120.0).sum() >= 5:
-            return ["--cache-dir", str(cache), "--start", start, "--end", end]
-    pytest.fail(f"no span in {SPANS} has 5 passes of 120 s")
 
 
 @pytest.fixture(scope="module")
