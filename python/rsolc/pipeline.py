@@ -65,6 +65,11 @@ class Geometry:
     sun_altitude_rad : ndarray (C, T) or None
         The Sun's altitude at the site, where known (passes); effects that
         need it (twilight_sky) refuse a geometry without it.
+    position_m : ndarray (C, T, 3) or None
+        The satellite's geocentric position in the observation frame, m,
+        where known (passes; earth_shadow and earthshine need it).
+    sun_distance_m : ndarray (C, T) or None
+        Distance from the satellite to the Sun, m, where known.
     """
 
     times_s: F64
@@ -75,6 +80,8 @@ class Geometry:
     angular_rate_rad_s: F64
     illumination: F64
     sun_altitude_rad: F64 | None = None
+    position_m: F64 | None = None
+    sun_distance_m: F64 | None = None
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -93,11 +100,17 @@ class BodyDirections:
 @dataclass(frozen=True)
 class Reflection:
     """The kernel's output: intensity (C, T) m^2 sr^-1, area per material
-    (C, T, M) m^2, projected area (C, T) m^2."""
+    (C, T, M) m^2, projected area (C, T) m^2.
+
+    ``secondary_intensity`` (C, T), where an effect sets it, is intensity from
+    light other than the direct Sun (earthshine), in the same units: the
+    Earth's shadow (``Geometry.illumination``) dims ``intensity`` only.
+    """
 
     intensity: F64
     material_area: F64
     projected_area: F64
+    secondary_intensity: F64 | None = None
 
 
 @dataclass(frozen=True)
@@ -106,6 +119,11 @@ class Signal:
 
     ``q_so`` e-/s, ``q_sky`` e-/pixel/s, ``m0``, ``m``, ``m_dl`` pixels,
     ``fraction`` captured, ``mean`` mu e-, ``variance`` sigma^2 e-^2, ``snr``.
+
+    ``readout_pixels`` (C, T), where an effect sets it (saturation), is the
+    number of pixels the transect is read out as, each already clipped by
+    that effect: the digitisation then keeps Eq. 27's gain but clamps the
+    sum at that many pixels' full scale instead of one.
     """
 
     q_so: F64
@@ -117,6 +135,7 @@ class Signal:
     mean: F64
     variance: F64
     snr: F64
+    readout_pixels: F64 | None = None
 
 
 @dataclass(frozen=True)
@@ -124,7 +143,9 @@ class StageContext:
     """What a stage hook may read besides the state it transforms.
 
     ``params`` holds the effect's parameter values; ``geometry`` is the
-    (possibly effect-modified) geometry of the batch.
+    (possibly effect-modified) geometry of the batch; ``attitudes`` its
+    curves' attitude models (empty before the attitude stage); ``threads``
+    the engine threads.
     """
 
     model: SatelliteModel
@@ -132,6 +153,8 @@ class StageContext:
     site: Site
     geometry: Geometry
     params: Mapping[str, float] = field(default_factory=dict)
+    attitudes: tuple[AttitudeModel, ...] = ()
+    threads: int = 0
 
 
 @dataclass(frozen=True)
@@ -174,6 +197,22 @@ def to_body_frame(geometry: Geometry, attitudes: Sequence[AttitudeModel]) -> Bod
     return BodyDirections(sun, obs)
 
 
+#: The Signal fields the engine's radiometry returns.
+_CHAIN_FIELDS = ("q_so", "q_sky", "m0", "m", "m_dl", "fraction", "mean", "variance", "snr")
+
+
+def _readout(telescope: Telescope, signal: Signal) -> Telescope:
+    """The ADC as Eq. 27 (same gain) with its clamp widened to the transect's
+    pixels where an effect reads them out one by one."""
+    if signal.readout_pixels is None:
+        return telescope
+    k = max(0, math.ceil(math.log2(max(float(np.max(signal.readout_pixels)), 1.0))))
+    k = min(k, 32 - telescope.adc_bits)
+    return replace(
+        telescope, full_well_e=telescope.full_well_e * 2.0**k, adc_bits=telescope.adc_bits + k
+    )
+
+
 def expected_signal(
     reflection: Reflection,
     geometry: Geometry,
@@ -183,18 +222,23 @@ def expected_signal(
 ) -> Signal:
     """The radiometry stage (Eq. 15–24) over a (C, T) batch."""
     shape = geometry.shape
+    intensity, illumination = reflection.intensity, geometry.illumination
+    if reflection.secondary_intensity is not None:
+        # Light the Earth's shadow does not dim joins after the shadow's factor.
+        intensity = intensity * illumination + reflection.secondary_intensity
+        illumination = np.ones_like(illumination)
     chain = _core.expected_signal(
-        reflection.intensity.ravel(),
+        np.ascontiguousarray(intensity).ravel(),
         geometry.range_m.ravel(),
         geometry.zenith_rad.ravel(),
         geometry.angular_rate_rad_s.ravel(),
         reflection.projected_area.ravel(),
-        geometry.illumination.ravel(),
+        np.ascontiguousarray(illumination).ravel(),
         telescope.to_core(),
         site.atmosphere(),
         threads,
     )
-    return Signal(**{k: chain[k].reshape(shape) for k in Signal.__dataclass_fields__})
+    return Signal(**{k: chain[k].reshape(shape) for k in _CHAIN_FIELDS})
 
 
 def simulate_curves(
@@ -231,9 +275,9 @@ def simulate_curves(
     LightCurves
     """
     hooks = _resolve(effects)
-    ctx = StageContext(model, telescope, site, geometry)
+    ctx = StageContext(model, telescope, site, geometry, threads=threads)
     geometry = _apply(hooks["geometry"], geometry, ctx)
-    ctx = replace(ctx, geometry=geometry)
+    ctx = replace(ctx, geometry=geometry, attitudes=tuple(attitudes))
     body = _apply(hooks["attitude"], to_body_frame(geometry, attitudes), ctx)
     reflection = _apply(
         hooks["reflectance"], Reflection(*model.reflect(body.sun, body.observer, threads)), ctx
@@ -248,7 +292,7 @@ def simulate_curves(
     signal_e, counts = digital_counts(
         signal.mean,
         signal.variance,
-        telescope,
+        _readout(telescope, signal),
         seed=seed,
         first_curve_index=first_curve_index,
         threads=threads,

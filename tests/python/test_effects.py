@@ -254,3 +254,312 @@ def test_twilight_sky_scale_zero_changes_nothing(engine: Engine) -> None:  # noq
 def test_twilight_sky_needs_the_suns_altitude() -> None:
     with pytest.raises(InputError, match="twilight_sky needs the Sun's altitude"):
         _observe_synthetic("twilight_sky")
+
+
+# --------------------------------------------------------------------------- earth_shadow
+
+
+def _shadow_crossing(altitude_km: float = 550.0, n: int = 200) -> tuple[np.ndarray, np.ndarray]:
+    """A satellite moving into the Earth's shadow (Sun along +x, orbit in the x-y plane)."""
+    r = 6378.137 + altitude_km
+    ang = np.radians(np.linspace(110.0, 118.0, n))  # angle from the Sun direction
+    sat = np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(n)], axis=1)
+    return sat, np.broadcast_to([1.496e8, 0.0, 0.0], sat.shape)
+
+
+def test_earth_shadow_without_atmosphere_is_the_conical_model() -> None:
+    from rsolc.geometry.shadow import illumination_fraction
+    from rsolc.physics.earth_shadow import atmospheric_illumination
+
+    sat, sun = _shadow_crossing()
+    bare = atmospheric_illumination(sat, sun, 0.0, 0.0)
+    np.testing.assert_array_equal(bare, illumination_fraction(sat, sun))
+    # An opaque layer alone is the cone of the larger Earth.
+    np.testing.assert_array_equal(
+        atmospheric_illumination(sat, sun, 30.0, 0.0),
+        illumination_fraction(sat, sun, earth_radius_km=6378.137 + 30.0),
+    )
+
+
+@pytest.mark.parametrize(("h_atm", "scale"), [(12.0, 1.0), (0.0, 3.0), (25.0, 0.5)])
+def test_earth_shadow_matches_its_brute_force_twin(h_atm: float, scale: float) -> None:
+    from rsolc.physics.earth_shadow import atmospheric_illumination
+
+    sat, sun = _shadow_crossing(n=120)
+    got = atmospheric_illumination(sat, sun, h_atm, scale)
+    pick = np.flatnonzero((got > 1e-4) & (got < 1 - 1e-4))[::4]  # the fade itself
+    assert pick.size >= 5
+    twin = reference.atmospheric_illumination(sat[pick], sun[pick], h_atm, scale)
+    np.testing.assert_allclose(got[pick], twin, atol=5e-4)
+
+
+def test_earth_shadow_starts_the_fade_earlier_and_softer() -> None:
+    from rsolc.geometry.shadow import illumination_fraction
+    from rsolc.physics.earth_shadow import atmospheric_illumination
+
+    sat, sun = _shadow_crossing(n=800)
+    cone = illumination_fraction(sat, sun)
+    atm = atmospheric_illumination(sat, sun, 12.0, 1.0)
+    assert np.all(atm <= cone + 1e-12)  # the atmosphere only removes light
+    assert np.all(np.diff(atm) <= 1e-12)  # monotonic fade into the shadow
+
+    def width(nu: np.ndarray) -> int:  # samples from 99 % to 1 %
+        return int(np.count_nonzero((nu < 0.99) & (nu > 0.01)))
+
+    first = int(np.argmax(cone < 0.99))
+    assert int(np.argmax(atm < 0.99)) < first and width(atm) > width(cone)
+    # Smooth in its parameters (PRAXIS refines them): small steps, small changes.
+    step = atmospheric_illumination(sat, sun, 12.0 + 1e-3, 1.0) - atm
+    assert np.abs(step).max() < 1e-3
+
+
+def test_earth_shadow_defaults_off_is_bit_identical(engine: Engine) -> None:  # noqa: F811
+    cfg = SimulationConfig(n_curves=3, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 3, cfg, *args)
+    zero = simulate_block(
+        0,
+        3,
+        dataclasses.replace(cfg, effects=parse_effects("earth_shadow:h_atm_km=0:grazing_scale=0")),
+        *args,
+    )
+    for key, value in plain.items():
+        assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
+
+
+def test_earth_shadow_needs_the_satellite_position() -> None:
+    with pytest.raises(InputError, match="earth_shadow needs the satellite's geocentric"):
+        _observe_synthetic("earth_shadow")
+
+
+# --------------------------------------------------------------------------- earthshine
+
+
+@pytest.mark.parametrize(
+    ("zenith_deg", "value"),
+    [(0, 0.253), (30, 0.219), (60, 0.126), (80, 0.044), (90, 0.008), (95, 0.002)],
+)
+def test_earthshine_nadir_plate_matches_the_reference_values(
+    zenith_deg: float, value: float
+) -> None:
+    from rsolc.physics.earthshine import plate_irradiance
+
+    r, z = 6378.137 + 550.0, np.radians(zenith_deg)
+    pos, sun = np.array([[0.0, 0.0, r]]), np.array([[np.sin(z), 0.0, np.cos(z)]])
+    got = 0.3 * float(plate_irradiance(pos, sun, [0.0, 0.0, -1.0])[0])
+    assert got == pytest.approx(value, abs=5e-4)  # the values are given to 3 decimals
+    if zenith_deg == 0:  # below A (R / (R + h))^2, the value for a uniformly bright disc
+        bound = 0.3 * (6378.137 / r) ** 2
+        assert 0.99 * bound < got < bound
+
+
+def _earthshine_geometry(seed: int, n: int) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
+    """Random samples at 550 km: solar zenith 0-100 deg at the sub-satellite point,
+    observer within ~60 deg of nadir; one frame for everything (BodyFixed)."""
+    from rsolc.pipeline import Geometry
+
+    rng = np.random.default_rng(seed)
+    r = 6378.137 + 550.0
+    pos = rng.normal(size=(n, 3))
+    pos *= r / np.linalg.norm(pos, axis=1)[:, None]
+    nadir = -pos / r
+    sun, obs = np.empty((n, 3)), np.empty((n, 3))
+    for i in range(n):
+        z = np.radians(rng.uniform(0.0, 100.0))
+        e = np.cross(nadir[i], [1.0, 0.0, 0.0])
+        e /= np.linalg.norm(e)
+        sun[i] = -nadir[i] * np.cos(z) + e * np.sin(z)
+        o = nadir[i] + 0.5 * rng.normal(size=3)
+        obs[i] = o / np.linalg.norm(o)
+    geometry = Geometry(
+        times_s=np.arange(n) * 2.0,  # >= 1 s apart: the blocks at every sample
+        sun=sun[None],
+        observer=obs[None],
+        range_m=np.full((1, n), 1.0e6),
+        zenith_rad=np.full((1, n), 0.5),
+        angular_rate_rad_s=np.zeros((1, n)),
+        illumination=np.ones((1, n)),
+        position_m=pos[None] * 1e3,
+        sun_distance_m=np.full((1, n), 1.496e11),
+    )
+    return geometry, pos, sun, obs
+
+
+def test_earthshine_is_within_two_percent_of_the_fine_integral(engine: Engine) -> None:  # noqa: F811
+    from rsolc.attitude.models import BodyFixed
+    from rsolc.pipeline import simulate_curves
+
+    geometry, pos, sun, obs = _earthshine_geometry(seed=5, n=40)
+    lc = simulate_curves(
+        engine.model,
+        engine.telescope,
+        engine.site,
+        geometry,
+        [BodyFixed()],
+        seed=1,
+        effects=parse_effects("earthshine:albedo=0.3"),
+    )
+    got = lc.reflection.secondary_intensity[0]
+    m = engine.model
+    twin = reference.earthshine_intensity(
+        m.normals, m.areas, m.material_index, m.materials.parameters(), pos, sun, obs, 0.3
+    )
+    seen = twin > 0.01 * twin.max()
+    assert seen.sum() >= 30
+    np.testing.assert_allclose(got[seen], twin[seen], rtol=0.02)
+    np.testing.assert_allclose(got, twin, atol=0.02 * twin.max())
+
+
+def test_earthshine_lights_a_satellite_in_the_umbra(engine: Engine) -> None:  # noqa: F811
+    from rsolc.attitude.models import BodyFixed
+    from rsolc.pipeline import simulate_curves
+
+    geometry, *_ = _earthshine_geometry(seed=6, n=20)
+    dark = dataclasses.replace(geometry, illumination=np.zeros((1, 20)))
+
+    def mean(physics: str, g: object) -> np.ndarray:
+        lc = simulate_curves(
+            engine.model,
+            engine.telescope,
+            engine.site,
+            g,
+            [BodyFixed()],
+            seed=1,
+            effects=parse_effects(physics),
+        )
+        return lc.signal.mean[0]
+
+    assert np.all(mean("", dark) == 0.0)
+    lit_earth = mean("earthshine", dark)
+    assert np.count_nonzero(lit_earth > 0) >= 15
+    # Linear in the albedo; zero albedo is the paper's signal.
+    np.testing.assert_allclose(mean("earthshine:albedo=0.6", dark), 2 * lit_earth, rtol=1e-12)
+    np.testing.assert_array_equal(mean("earthshine:albedo=0", geometry), mean("", geometry))
+
+
+def test_earthshine_on_simulated_passes(engine: Engine) -> None:  # noqa: F811
+    cfg = SimulationConfig(n_curves=3, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 3, cfg, *args)
+    lit = simulate_block(0, 3, dataclasses.replace(cfg, effects=parse_effects("earthshine")), *args)
+    e0, e1 = plain["series/electrons"], lit["series/electrons"]
+    assert np.all(e1 >= e0) and np.any(e1 > e0)
+
+
+def test_earthshine_needs_the_satellite_position() -> None:
+    with pytest.raises(InputError, match="earthshine needs the satellite's geocentric"):
+        _observe_synthetic("earthshine")
+
+
+# --------------------------------------------------------------------------- saturation
+
+
+def test_saturation_peak_pixel_matches_the_reference_value() -> None:
+    from rsolc.physics.saturation import peak_pixel_fraction
+
+    # PHYSICS-EXTRAS.md: a centred Gaussian of FWHM 1.5 px puts ~32 % in its pixel.
+    assert float(peak_pixel_fraction(1.5)) == pytest.approx(0.32, abs=0.005)
+    # Motion spreads it: a 10 px trail leaves a fraction of it.
+    assert float(peak_pixel_fraction(1.5, 10.0)) < 0.32 / 5
+
+
+def test_saturation_default_optics_put_about_a_third_in_the_peak_pixel() -> None:
+    from rsolc.physics.saturation import peak_pixel_fraction
+
+    model = load_satellite(
+        data_path(DEFAULT_MESH), load_material_table(data_path(DEFAULT_MATERIALS))
+    )
+    at_zenith = observe(
+        model,
+        load_telescope(data_path(DEFAULT_TELESCOPE)),
+        load_site(data_path(DEFAULT_SITE)),
+        [[0.0, 0.6, 0.8]],
+        [[0.0, 0.0, 1.0]],
+        600.0,
+        0.0,
+    )
+    frac = float(peak_pixel_fraction(np.sqrt(at_zenith.m0[0]), 0.0))
+    # "About a third" of a point source's flux: the spot (lambda / r0 at 550 nm,
+    # 1.7 px) is a little wider than PHYSICS-EXTRAS.md's 1.5 px, so 26 %.
+    assert 0.25 < frac < 0.34
+
+
+@pytest.mark.parametrize(
+    ("source", "fwhm", "trail"),
+    [(2e5, 1.7, 0.0), (2e5, 1.7, 5.0), (1e6, 2.0, 30.0), (5e6, 1.7, 150.0), (8e4, 1.5, 0.3)],
+)
+def test_saturation_loss_matches_its_pixel_grid_twin(
+    source: float, fwhm: float, trail: float
+) -> None:
+    from rsolc.physics.saturation import transect_loss
+
+    full_scale = 30000.0 * 65535 / 65536
+    loss, _ = transect_loss(
+        np.array([source]),
+        np.array([10.0]),
+        np.array([fwhm]),
+        np.array([trail]),
+        3,
+        30000.0,
+        0.33,
+        full_scale,
+    )
+    lin, sat = reference.saturated_transect(source, 10.0, fwhm, trail, 3, 30000.0, 0.33, full_scale)
+    assert float(loss[0]) == pytest.approx(lin - sat, rel=0.01)
+
+
+def test_saturation_leaves_faint_curves_bit_identical(engine: Engine) -> None:  # noqa: F811
+    # The shipped CubeSat's peak pixels stay far below a third of the full well.
+    cfg = SimulationConfig(n_curves=3, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 3, cfg, *args)
+    sat = simulate_block(0, 3, dataclasses.replace(cfg, effects=parse_effects("saturation")), *args)
+    for key, value in plain.items():
+        assert np.array_equal(value, sat[key], equal_nan=value.dtype.kind == "f"), key
+
+
+def _bright(physics: str) -> object:
+    from rsolc.attitude.models import BodyFixed
+    from rsolc.pipeline import Geometry, simulate_curves
+
+    telescope = load_telescope(data_path(DEFAULT_TELESCOPE))
+    site = load_site(data_path(DEFAULT_SITE))
+    model = load_satellite(
+        data_path(DEFAULT_MESH), load_material_table(data_path(DEFAULT_MATERIALS)), scale=20.0
+    )
+    n = 60
+    sun = np.tile([0.0, 0.6, 0.8], (n, 1))
+    obs = np.tile([0.0, 0.0, 1.0], (n, 1))
+    geometry = Geometry(
+        times_s=np.arange(n) / 10.0,
+        sun=sun[None],
+        observer=obs[None],
+        range_m=np.geomspace(3e6, 2e5, n)[None],  # brightening 60-fold
+        zenith_rad=np.full((1, n), 0.3),
+        angular_rate_rad_s=np.full((1, n), np.radians(0.05)),
+        illumination=np.ones((1, n)),
+    )
+    return simulate_curves(
+        model, telescope, site, geometry, [BodyFixed()], seed=2, effects=parse_effects(physics)
+    )
+
+
+def test_saturation_flattens_bright_signals_pixel_by_pixel() -> None:
+    off, on = _bright(""), _bright("saturation")
+    mu0, mu1 = off.signal.mean[0], on.signal.mean[0]
+    assert np.all(mu1 <= mu0) and mu1[-1] < 0.9 * mu0[-1]
+    assert np.all(np.diff(mu1) > 0)  # still brighter as it nears, but compressed
+    assert np.all(on.signal.variance[0] <= off.signal.variance[0])
+    # The paper's clamp holds the whole streak at one pixel's full scale; read out
+    # pixel by pixel the transect goes past it.
+    top = 2**16 - 1
+    assert off.counts[0, -1] == top and on.counts[0, -1] > top
+    # A very deep linear well leaves only the ADC's clip of each pixel: less lost.
+    deep = _bright("saturation:full_well_e=1000000:onset_fraction=1").signal.mean[0]
+    assert np.all(deep >= mu1) and deep[-1] < mu0[-1]
+    faint = off.signal.mean[0] < 1e4
+    np.testing.assert_array_equal(deep[faint], mu0[faint])
+    # Smooth in its parameters.
+    a = _bright("saturation:onset_fraction=0.3").signal.mean
+    b = _bright("saturation:onset_fraction=0.3001").signal.mean
+    assert np.abs(a - b).max() < 1e-3 * mu0.max()

@@ -523,7 +523,13 @@ def write_catalogue(path: Path) -> Path:
     t = 1.6e9 + np.arange(s, dtype=np.float64)
     vec = np.tile([0.0, 0.6, 0.8], (s, 1))
     arrays = {name: np.full(s, 45.0) for name in SAMPLE_FIELDS}
-    arrays.update(t_unix=t, sun=vec, observer=vec[:, ::-1].copy(), illumination=np.ones(s))
+    arrays.update(
+        t_unix=t,
+        sun=vec,
+        observer=vec[:, ::-1].copy(),
+        illumination=np.ones(s),
+        position_km=vec * 7000.0,
+    )
     catalog = PassCatalog(
         **arrays,
         offsets=np.array([0, 4, 8, 12]),

@@ -260,6 +260,10 @@ def test_gcrs_vectors_match_direct_astropy_transforms(
     # 1e-6 rad is 1 m at 1000 km.
     assert np.abs(obs - a["observer"][pick]).max() < 1e-6
     assert np.abs(to_sun - a["sun"][pick]).max() < 1e-6
+    assert np.abs(sat_g - a["position_km"][pick]).max() < 1e-3  # 1 m
+    np.testing.assert_allclose(
+        np.linalg.norm(sun_g - sat_g, axis=1), a["sun_distance_km"][pick], rtol=1e-7
+    )
     sun_alt = sun.transform_to(AltAz(obstime=time, location=loc)).alt.deg
     np.testing.assert_allclose(sun_alt, a["sun_altitude_deg"][pick], atol=0.01)
 
@@ -270,8 +274,13 @@ def test_a_fine_coarse_scan_finds_the_same_passes(
     finer = find_passes(tles, site, start_unix=START, end_unix=END, coarse_step_s=5.0)
     np.testing.assert_array_equal(finer.offsets, catalog.offsets)
     for name in SAMPLE_FIELDS:
-        # Other windows, other frame segments: the same values to < 1e-6.
-        np.testing.assert_allclose(getattr(finer, name), getattr(catalog, name), rtol=0, atol=1e-6)
+        # Other windows, other frame segments: the same values to < 1e-6 (unit
+        # vectors, degrees), 5 cm (positions), 1e-9 relative (the Sun's distance).
+        atol = {"position_km": 5e-5, "sun_distance_km": 0.0}.get(name, 1e-6)
+        rtol = 1e-9 if name == "sun_distance_km" else 0.0
+        np.testing.assert_allclose(
+            getattr(finer, name), getattr(catalog, name), rtol=rtol, atol=atol
+        )
 
 
 def test_thresholds_trim_and_filter(tles: list[Tle], site: Site, catalog: PassCatalog) -> None:

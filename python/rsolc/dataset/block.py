@@ -24,6 +24,7 @@ from rsolc.dataset.draws import (
     draw_curve,
     usable_passes,
 )
+from rsolc.geometry.frames import unit_rows
 from rsolc.pipeline import Geometry, simulate_curves
 from rsolc.radiometry.profiles import Site, Telescope
 from rsolc.reflectance.satellite import SatelliteModel
@@ -37,11 +38,12 @@ def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
     t = np.asarray(arrays["t_unix"], dtype=np.float64)
     at = t0 + times
     out: dict[str, F64] = {}
-    for key in ("sun", "observer"):
+    for key in ("sun", "observer", "position_km"):
         v = np.asarray(arrays[key], dtype=np.float64)
         w = np.column_stack([np.interp(at, t, v[:, c]) for c in range(3)])
-        out[key] = np.ascontiguousarray(w / np.linalg.norm(w, axis=1)[:, None])
-    for key in GEOMETRY_SERIES:
+        # Linear between 1 Hz samples: <= 1 m off the orbit's arc in LEO.
+        out[key] = w if key == "position_km" else unit_rows(w)
+    for key in (*GEOMETRY_SERIES, "sun_distance_km"):
         out[key] = np.interp(at, t, np.asarray(arrays[key], dtype=np.float64))
     out["t_unix"] = at
     return out
@@ -85,14 +87,17 @@ def simulate_block(
     draws = [draw_curve(first + c, cfg, windows) for c in range(count)]
     sun = np.empty((count, n_t, 3))
     obs = np.empty((count, n_t, 3))
-    geo: dict[str, F64] = {k: np.empty((count, n_t)) for k in (*GEOMETRY_SERIES, "t_unix")}
+    pos = np.empty((count, n_t, 3))
+    geo: dict[str, F64] = {
+        k: np.empty((count, n_t)) for k in (*GEOMETRY_SERIES, "sun_distance_km", "t_unix")
+    }
     epochs = getattr(catalog, "tle_epoch_unix", None)
     if epochs is not None:
         draws = [dataclasses.replace(d, tle_epoch_unix=float(epochs[d.pass_id])) for d in draws]
     for c, d in enumerate(draws):
         arrays = catalog.pass_arrays(d.pass_id)
         w = _window(arrays, float(arrays["t_unix"][0]) + d.offset_s, times)
-        sun[c], obs[c] = w["sun"], w["observer"]
+        sun[c], obs[c], pos[c] = w["sun"], w["observer"], w["position_km"]
         for k in geo:
             geo[k][c] = w[k]
     geometry = Geometry(
@@ -104,6 +109,8 @@ def simulate_block(
         angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
         illumination=np.clip(geo["illumination"], 0.0, 1.0),
         sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
+        position_m=pos * 1e3,
+        sun_distance_m=geo["sun_distance_km"] * 1e3,
     )
     lc = simulate_curves(
         model,

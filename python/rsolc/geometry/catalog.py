@@ -20,7 +20,9 @@ F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
 #: Version of the catalogue file format and of the algorithm (part of the cache key).
-FORMAT_VERSION = 1
+#: 2: the satellite's geocentric position and the Sun's distance per sample
+#: (the earth_shadow and earthshine effects need them).
+FORMAT_VERSION = 2
 
 #: Per-sample arrays of a catalogue, concatenated over passes.
 SAMPLE_FIELDS = (
@@ -34,7 +36,11 @@ SAMPLE_FIELDS = (
     "illumination",
     "phase_angle_deg",
     "angular_rate_deg_s",
+    "position_km",
+    "sun_distance_km",
 )
+#: The per-sample fields that are 3-vectors (the others are scalars).
+VECTOR_FIELDS = ("sun", "observer", "position_km")
 #: Per-pass arrays of a catalogue.
 PER_PASS_FIELDS = ("tle_index", "tle_epoch_unix", "norad_id")
 
@@ -74,6 +80,10 @@ class PassCatalog:
     angular_rate_deg_s : ndarray (S,)
         Apparent angular rate of the satellite across the site's sky
         (Earth-fixed frame, what a tracking mount follows).
+    position_km : ndarray (S, 3)
+        The satellite's geocentric position, GCRS.
+    sun_distance_km : ndarray (S,)
+        Distance from the satellite to the Sun.
     offsets : ndarray (P + 1,) of int64
         Pass boundaries.
     tle_index : ndarray (P,) of int64
@@ -97,6 +107,8 @@ class PassCatalog:
     illumination: F64
     phase_angle_deg: F64
     angular_rate_deg_s: F64
+    position_km: F64
+    sun_distance_km: F64
     offsets: I64
     tle_index: I64
     tle_epoch_unix: F64
@@ -114,7 +126,7 @@ class PassCatalog:
             raise ValueError("t_unix must be 1-D")
         for name in SAMPLE_FIELDS:
             shape = getattr(self, name).shape
-            want = (n, 3) if name in ("sun", "observer") else (n,)
+            want = (n, 3) if name in VECTOR_FIELDS else (n,)
             if shape != want:
                 raise ValueError(f"{name} has shape {shape}, expected {want}")
         p = self.offsets.shape[0] - 1
@@ -257,7 +269,7 @@ def _read_arrays(h: Any) -> dict[str, Any]:
     specs: dict[str, tuple[str, tuple[int, ...]]] = {
         f"samples/{name}": (
             "iuf",
-            (n_samples, 3) if name in ("sun", "observer") else (n_samples,),
+            (n_samples, 3) if name in VECTOR_FIELDS else (n_samples,),
         )
         for name in SAMPLE_FIELDS
     }

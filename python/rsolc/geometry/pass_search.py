@@ -68,7 +68,7 @@ from rsolc.constants import (
     ERA_RATE_PER_DAY,
 )
 from rsolc.errors import InputError
-from rsolc.geometry.catalog import FORMAT_VERSION, SAMPLE_FIELDS, PassCatalog
+from rsolc.geometry.catalog import FORMAT_VERSION, SAMPLE_FIELDS, VECTOR_FIELDS, PassCatalog
 from rsolc.geometry.frames import (
     astropy_times,
     itrs_to_gcrs_matrices,
@@ -336,7 +336,7 @@ class _Found:
         parts = self.parts[name]
         if parts:
             return np.concatenate(parts)
-        return np.zeros((0, 3) if name in ("sun", "observer") else (0,))
+        return np.zeros((0, 3) if name in VECTOR_FIELDS else (0,))
 
 
 @dataclass
@@ -460,7 +460,8 @@ def _pass_fields(
         rot,
         rotate_z(np.broadcast_to(site_xyz, (hi - lo, 3)), s.dtheta[sl]),
     )
-    sun_u = unit_rows(s.sun_gcrs[sl] - sat_g)
+    to_sun = s.sun_gcrs[sl] - sat_g
+    sun_u = unit_rows(to_sun)
     obs_u = unit_rows(site_g - sat_g)
     rng = np.linalg.norm(s.topo[sl], axis=1)
     u_topo = s.topo[sl] / rng[:, None]
@@ -477,6 +478,8 @@ def _pass_fields(
         "illumination": s.illum[sl],
         "phase_angle_deg": np.degrees(np.arccos(cos_phase)),
         "angular_rate_deg_s": np.degrees(np.linalg.norm(du, axis=1)),
+        "position_km": sat_g,
+        "sun_distance_km": np.linalg.norm(to_sun, axis=1),
     }
 
 

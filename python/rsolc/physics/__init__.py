@@ -3,12 +3,21 @@
 Each effect module registers its :class:`~rsolc.physics.registry.Effect` when
 imported; this package imports them all, so ``known_effects()`` sees every
 one. Effects so far: ``scintillation`` (noise stage), ``time_offset``
-(geometry stage), ``twilight_sky`` (radiometry stage); docs/physics.md §12–14.
+(geometry stage), ``twilight_sky`` (radiometry stage), ``earth_shadow``
+(geometry stage), ``earthshine`` (reflectance stage), ``saturation`` (noise
+stage); docs/physics.md §12–17.
 """
 
 from __future__ import annotations
 
-from rsolc.physics import scintillation, time_offset, twilight_sky
+from rsolc.physics import (
+    earth_shadow,
+    earthshine,
+    saturation,
+    scintillation,
+    time_offset,
+    twilight_sky,
+)
 from rsolc.physics.registry import (
     STAGES,
     Effect,
@@ -28,6 +37,8 @@ __all__ = [
     "Effect",
     "EffectSetting",
     "Parameter",
+    "earth_shadow",
+    "earthshine",
     "effects_from_json",
     "effects_to_json",
     "get_effect",
@@ -35,6 +46,7 @@ __all__ = [
     "parse_effects",
     "register",
     "registered",
+    "saturation",
     "scintillation",
     "time_offset",
     "twilight_sky",

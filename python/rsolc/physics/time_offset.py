@@ -58,6 +58,9 @@ def _hook(geometry: object, ctx: object) -> object:
     def at(values: F64) -> F64:
         return shift_series(t, values, true_t)
 
+    def maybe(values: F64 | None) -> F64 | None:
+        return None if values is None else at(values)
+
     return dataclasses.replace(
         geometry,
         times_s=np.ascontiguousarray(true_t),
@@ -67,9 +70,9 @@ def _hook(geometry: object, ctx: object) -> object:
         zenith_rad=at(geometry.zenith_rad),
         angular_rate_rad_s=np.maximum(at(geometry.angular_rate_rad_s), 0.0),
         illumination=np.clip(at(geometry.illumination), 0.0, 1.0),
-        sun_altitude_rad=(
-            None if geometry.sun_altitude_rad is None else at(geometry.sun_altitude_rad)
-        ),
+        sun_altitude_rad=maybe(geometry.sun_altitude_rad),
+        position_m=maybe(geometry.position_m),
+        sun_distance_m=maybe(geometry.sun_distance_m),
     )
 
 

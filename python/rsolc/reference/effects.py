@@ -72,3 +72,177 @@ def twilight_sky_rate(
             sky_electron_rate(telescope, {**atmosphere, "sky_brightness_mag_arcsec2": total})
         )
     return np.asarray(out, dtype=np.float64).reshape(np.shape(sun_altitude_rad))
+
+
+def atmospheric_illumination(
+    sat_km: ArrayLike,
+    sun_km: ArrayLike,
+    h_atm_km: float,
+    grazing_scale: float,
+    *,
+    n_radial: int = 120,
+    n_angular: int = 240,
+) -> FloatArray:
+    """Visible fraction of the solar disc behind an Earth with an opaque layer and
+    grazing extinction, by brute force: the disc (uniform, spherical geometry) is cut
+    into n_radial x n_angular cells of equal solid angle, each cell's ray from the
+    satellite traced to its closest approach to the Earth's centre, blocked below
+    R_E + h_atm (or where it strikes the Earth), else transmitted
+    exp(-g tau0 sqrt(2 pi (R_E + h) / H) exp(-h / H)), H = 8 km, tau0 = 0.2 ln10 / 2.5."""
+    r_e, r_sun, scale_h = 6378.137, 695700.0, 8.0
+    tau0 = 0.2 * math.log(10.0) / 2.5
+    sats = np.atleast_2d(np.asarray(sat_km, dtype=np.float64))
+    suns = np.atleast_2d(np.asarray(sun_km, dtype=np.float64))
+    out = np.empty(sats.shape[0])
+    for i in range(sats.shape[0]):
+        r, s = sats[i], suns[i]
+        axis = (s - r) / np.linalg.norm(s - r)
+        a = math.asin(r_sun / np.linalg.norm(s - r))
+        # An orthonormal pair across the axis.
+        helper = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(axis, helper)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(axis, e1)
+        # Equal solid angle in rings: 1 - cos(rho) uniform in (0, 1 - cos a).
+        u = (np.arange(n_radial) + 0.5) / n_radial
+        rho = np.arccos(1.0 - u * (1.0 - math.cos(a)))
+        ang = 2.0 * math.pi * (np.arange(n_angular) + 0.5) / n_angular
+        total = 0.0
+        for rr in rho:
+            d = math.cos(rr) * axis[None, :] + math.sin(rr) * (
+                np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2
+            )
+            along = d @ (-r)  # distance along the ray to the closest approach
+            closest = np.where(
+                along > 0,
+                np.linalg.norm(r[None, :] + along[:, None] * d, axis=1),
+                np.linalg.norm(r),
+            )
+            h = closest - r_e
+            tau = (
+                grazing_scale
+                * tau0
+                * np.sqrt(2 * math.pi * (r_e + h) / scale_h)
+                * np.exp(-h / scale_h)
+            )
+            total += float(np.sum(np.where(h < h_atm_km, 0.0, np.exp(-tau))))
+        out[i] = total / (n_radial * n_angular)
+    return out.reshape(np.shape(sat_km)[:-1])
+
+
+def earthshine_intensity(
+    normals: ArrayLike,
+    areas: ArrayLike,
+    material_index: ArrayLike,
+    materials: ArrayLike,
+    position_km: ArrayLike,
+    sun: ArrayLike,
+    observer: ArrayLike,
+    albedo: float,
+    *,
+    n_eta: int = 90,
+    n_phi: int = 180,
+) -> FloatArray:
+    """Earthshine reflected toward the observer, m^2 sr^-1 per unit solar irradiance,
+    by a fine discretisation of the Earth's visible cap: n_eta x n_phi directions
+    (midpoints in the nadir angle eta and azimuth phi, solid angle sin(eta) deta dphi),
+    each a source of irradiance (A / pi) max(cos zeta, 0) dOmega through the
+    reference kernel; all vectors in one frame (the mesh frame)."""
+    from rsolc.reference.lightcurve import reflected_intensity
+
+    r_e = 6378.137
+    pos = np.atleast_2d(np.asarray(position_km, dtype=np.float64))
+    suns = np.atleast_2d(np.asarray(sun, dtype=np.float64))
+    obs = np.atleast_2d(np.asarray(observer, dtype=np.float64))
+    out = np.empty(pos.shape[0])
+    for i in range(pos.shape[0]):
+        r = pos[i]
+        dist = float(np.linalg.norm(r))
+        nadir = -r / dist
+        helper = np.array([1.0, 0.0, 0.0]) if abs(nadir[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(nadir, helper)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(nadir, e1)
+        b = math.asin(r_e / dist)
+        eta = (np.arange(n_eta) + 0.5) * b / n_eta
+        phi = (np.arange(n_phi) + 0.5) * 2.0 * math.pi / n_phi
+        ee, pp = np.meshgrid(eta, phi, indexing="ij")
+        d = (
+            np.cos(ee)[..., None] * nadir
+            + (np.sin(ee) * np.cos(pp))[..., None] * e1
+            + (np.sin(ee) * np.sin(pp))[..., None] * e2
+        ).reshape(-1, 3)
+        along = d @ r  # r . d < 0 toward the Earth
+        t = -along - np.sqrt(np.maximum(r_e**2 - (dist**2 - along**2), 0.0))
+        hit = r[None, :] + t[:, None] * d
+        cos_zeta = hit @ suns[i] / r_e
+        weight = (
+            albedo
+            / math.pi
+            * np.maximum(cos_zeta, 0.0)
+            * np.sin(ee).ravel()
+            * (b / n_eta)
+            * (2.0 * math.pi / n_phi)
+        )
+        keep = weight > 0
+        if not np.any(keep):
+            out[i] = 0.0
+            continue
+        intensity, _, _ = reflected_intensity(
+            normals,
+            areas,
+            material_index,
+            materials,
+            d[keep],
+            np.broadcast_to(obs[i], (int(keep.sum()), 3)),
+        )
+        out[i] = float(np.sum(intensity * weight[keep]))
+    return out
+
+
+def saturated_transect(
+    source_e: float,
+    background_e: float,
+    fwhm_px: float,
+    trail_px: float,
+    transect_px: int,
+    full_well_e: float,
+    onset: float,
+    adc_full_scale_e: float,
+    *,
+    oversample: int = 16,
+) -> tuple[float, float]:
+    """The transect's summed electrons before and after per-pixel saturation, by
+    brute force: the trail (a segment of trail_px along y, centred on a pixel, the
+    source spread as a Gaussian of the given FWHM) is sampled on an oversampled
+    grid, binned into pixels, each pixel passed through the soft full well and the
+    ADC clip, and the transect's |x| <= transect_px // 2 columns summed."""
+    sigma = fwhm_px / (2.0 * math.sqrt(2.0 * math.log(2.0)))
+    half_y = math.ceil(0.5 * trail_px + 6.0 * sigma) + 1
+    half_x = transect_px // 2
+    sub = (np.arange(oversample) + 0.5) / oversample - 0.5
+    total_lin = 0.0
+    total_sat = 0.0
+    n_seg = max(1, math.ceil(trail_px * 8))
+    seg = (np.arange(n_seg) + 0.5) / n_seg * trail_px - 0.5 * trail_px if trail_px > 0 else [0.0]
+    seg = np.asarray(seg, dtype=np.float64)
+    for ix in range(-half_x, half_x + 1):
+        xs = ix + sub
+        fx = np.exp(-0.5 * (xs / sigma) ** 2).mean() / (sigma * math.sqrt(2.0 * math.pi))
+        for iy in range(-half_y, half_y + 1):
+            ys = iy + sub
+            fy = np.mean(np.exp(-0.5 * ((ys[:, None] - seg[None, :]) / sigma) ** 2)) / (
+                sigma * math.sqrt(2.0 * math.pi)
+            )
+            n = source_e * fx * fy + background_e
+            n_on = onset * full_well_e
+            span = full_well_e - n_on
+            if n <= n_on:
+                g = n
+            elif span <= 0:
+                g = min(n, full_well_e)
+            else:
+                g = n_on + span * (1.0 - math.exp(-(n - n_on) / span))
+            total_lin += n
+            total_sat += min(g, adc_full_scale_e)
+    return total_lin, total_sat
