@@ -563,3 +563,116 @@ def test_saturation_flattens_bright_signals_pixel_by_pixel() -> None:
     a = _bright("saturation:onset_fraction=0.3").signal.mean
     b = _bright("saturation:onset_fraction=0.3001").signal.mean
     assert np.abs(a - b).max() < 1e-3 * mu0.max()
+
+
+# --------------------------------------------------------------------------- npa_tumbling
+
+
+@pytest.mark.parametrize(
+    ("omega0", "period", "short"),
+    [
+        ((0.1, 0.0, 0.5), 12.6086, True),
+        ((0.5, 0.05, 0.1), 22.4099, False),
+        ((0.3, 0.2, 0.3), 22.2885, True),
+    ],
+)
+def test_npa_body_rate_periods_match_the_reference_values(
+    omega0: tuple[float, float, float], period: float, short: bool
+) -> None:
+    from rsolc.attitude.torque_free import _modes, body_rate_period, body_rates
+
+    moments = np.array([1.0, 2.0, 3.0])
+    assert body_rate_period(moments, omega0) == pytest.approx(period, abs=1e-4)
+    assert _modes(moments, np.asarray(omega0)).short_axis is short
+    # The rates repeat after one period and start where they were given.
+    w = body_rates(moments, omega0, np.array([0.0, body_rate_period(moments, omega0)]))
+    np.testing.assert_allclose(w[0], omega0, atol=1e-12)
+    np.testing.assert_allclose(w[1], omega0, atol=1e-9)
+
+
+def test_npa_conserves_energy_and_angular_momentum_over_a_pass() -> None:
+    from rsolc.attitude.torque_free import TorqueFreeAttitude, body_rates
+
+    rng = np.random.default_rng(8)
+    moments = np.array([1.0, 1.7, 2.4])
+    for _ in range(5):
+        w0 = rng.normal(size=3) * 0.4
+        t = np.linspace(0.0, 600.0, 6001)
+        w = body_rates(moments, w0, t)
+        energy = np.sum(moments * w**2, axis=1)
+        h = np.linalg.norm(moments * w, axis=1)
+        np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
+        np.testing.assert_allclose(h, h[0], rtol=1e-9)
+        # H is fixed in the observation frame.
+        att = TorqueFreeAttitude(np.diag(moments), w0, np.eye(3))
+        rot = att.rotation(t[::100])
+        h_obs = np.einsum("tij,tj->ti", rot, moments * body_rates(moments, w0, t[::100]))
+        np.testing.assert_allclose(h_obs, np.broadcast_to(h_obs[0], h_obs.shape), atol=1e-9 * h[0])
+
+
+def test_npa_orientation_matches_the_integrated_twin() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from rsolc.attitude.torque_free import TorqueFreeAttitude
+
+    rng = np.random.default_rng(2)
+    for trial in range(3):
+        q = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        inertia = q @ np.diag(np.sort(rng.uniform(1.0, 3.0, 3))) @ q.T
+        r0 = Rotation.random(random_state=trial).as_matrix()
+        w0 = rng.normal(size=3) * 0.3
+        t = np.linspace(0.0, 30.0, 31)
+        got = TorqueFreeAttitude(inertia, w0, r0).rotation(t)
+        twin = reference.torque_free_rotation(inertia, w0, r0, t)
+        np.testing.assert_allclose(got, twin, atol=1e-8)
+
+
+def test_npa_with_a_spherical_tensor_is_fixed_axis_rotation() -> None:
+    from rsolc.attitude.maneuvers import Maneuver
+    from rsolc.attitude.models import FixedAxisAttitude
+    from rsolc.attitude.torque_free import TorqueFreeAttitude
+
+    rng = np.random.default_rng(4)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    r0 = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    r0 *= np.sign(np.linalg.det(r0))
+    t = np.arange(200) / 10.0
+    sun = np.tile([0.0, 0.6, 0.8], (200, 1))
+    obs = np.tile([0.6, 0.0, 0.8], (200, 1))
+    fixed = FixedAxisAttitude(Maneuver("tumbling", omega0_deg_s=7.0), axis, r0).to_body(t, sun, obs)
+    free = TorqueFreeAttitude(2.5 * np.eye(3), np.radians(7.0) * axis, r0).to_body(t, sun, obs)
+    np.testing.assert_allclose(free[0], fixed[0], atol=1e-12)
+    np.testing.assert_allclose(free[1], fixed[1], atol=1e-12)
+    # So is a spin about a principal axis of any tensor.
+    spin = TorqueFreeAttitude(np.diag([1.0, 2.0, 3.0]), np.radians(7.0) * r0[:, 2], r0)
+    z_fixed = FixedAxisAttitude(Maneuver("tumbling", omega0_deg_s=7.0), r0[:, 2], r0)
+    np.testing.assert_allclose(
+        spin.to_body(t, sun, obs)[0], z_fixed.to_body(t, sun, obs)[0], atol=1e-12
+    )
+
+
+def test_npa_tumbling_changes_only_tumbling_curves(engine: Engine) -> None:  # noqa: F811
+    cfg = SimulationConfig(n_curves=12, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 12, cfg, *args)
+    npa = simulate_block(
+        0, 12, dataclasses.replace(cfg, effects=parse_effects("npa_tumbling")), *args
+    )
+    tumbling = plain["meta/kind"] == "tumbling"
+    assert tumbling.any() and not tumbling.all()
+    e0, e1 = plain["series/electrons"], npa["series/electrons"]
+    np.testing.assert_array_equal(e1[~tumbling], e0[~tumbling])
+    for c in np.flatnonzero(tumbling):
+        assert not np.allclose(e1[c], e0[c])
+        # The first samples agree: the same start, the same initial rates.
+        np.testing.assert_allclose(e1[c, :2], e0[c, :2], rtol=2e-2, atol=1.0)
+
+
+def test_npa_tumbling_refuses_what_it_cannot_do(engine: Engine) -> None:  # noqa: F811
+    from rsolc.attitude.torque_free import principal_axes
+
+    with pytest.raises(InputError, match="npa_tumbling needs each curve's maneuver"):
+        _observe_synthetic("npa_tumbling")
+    with pytest.raises(InputError, match="not a physical inertia tensor"):
+        principal_axes(np.diag([1.0, 1.0, 3.0]))

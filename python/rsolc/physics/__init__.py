@@ -5,7 +5,7 @@ imported; this package imports them all, so ``known_effects()`` sees every
 one. Effects so far: ``scintillation`` (noise stage), ``time_offset``
 (geometry stage), ``twilight_sky`` (radiometry stage), ``earth_shadow``
 (geometry stage), ``earthshine`` (reflectance stage), ``saturation`` (noise
-stage); docs/physics.md §12–17.
+stage), ``npa_tumbling`` (attitude stage); docs/physics.md §12–18.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 from rsolc.physics import (
     earth_shadow,
     earthshine,
+    npa_tumbling,
     saturation,
     scintillation,
     time_offset,
@@ -43,6 +44,7 @@ __all__ = [
     "effects_to_json",
     "get_effect",
     "known_effects",
+    "npa_tumbling",
     "parse_effects",
     "register",
     "registered",

@@ -47,6 +47,7 @@ from rsolc.reference.effects import (
     saturated_transect,
     scintillation_variance,
     shifted_linear,
+    torque_free_rotation,
     twilight_sky_rate,
 )
 from rsolc.reference.lightcurve import (
@@ -110,5 +111,6 @@ __all__ = [
     "splitmix64",
     "standard_normal",
     "structure_constant",
+    "torque_free_rotation",
     "twilight_sky_rate",
 ]

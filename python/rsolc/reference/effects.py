@@ -246,3 +246,43 @@ def saturated_transect(
             total_lin += n
             total_sat += min(g, adc_full_scale_e)
     return total_lin, total_sat
+
+
+def torque_free_rotation(
+    inertia: ArrayLike,
+    omega0_obs: ArrayLike,
+    initial: ArrayLike,
+    times_s: ArrayLike,
+    *,
+    step_s: float = 2e-3,
+) -> FloatArray:
+    """Mesh-to-observation rotations (T, 3, 3) of a torque-free rigid body, by
+    classical RK4 on Euler's equations J w' = (J w) x w (body rates, mesh frame)
+    and R' = R [w]x, from R(0) = initial and w(0) = initial^T omega0_obs, at
+    increasing times >= 0 (steps of at most step_s)."""
+    j = np.asarray(inertia, dtype=np.float64)
+    j_inv = np.linalg.inv(j)
+    rot = np.asarray(initial, dtype=np.float64).copy()
+    w = rot.T @ np.asarray(omega0_obs, dtype=np.float64)
+
+    def skew(v: FloatArray) -> FloatArray:
+        return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+    def deriv(r: FloatArray, wb: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return r @ skew(wb), j_inv @ np.cross(j @ wb, wb)
+
+    out = []
+    now = 0.0
+    for target in np.asarray(times_s, dtype=np.float64):
+        n = max(1, math.ceil((target - now) / step_s)) if target > now else 0
+        h = (target - now) / n if n else 0.0
+        for _ in range(n):
+            k1r, k1w = deriv(rot, w)
+            k2r, k2w = deriv(rot + 0.5 * h * k1r, w + 0.5 * h * k1w)
+            k3r, k3w = deriv(rot + 0.5 * h * k2r, w + 0.5 * h * k2w)
+            k4r, k4w = deriv(rot + h * k3r, w + h * k3w)
+            rot = rot + h / 6.0 * (k1r + 2 * k2r + 2 * k3r + k4r)
+            w = w + h / 6.0 * (k1w + 2 * k2w + 2 * k3w + k4w)
+        now = float(target)
+        out.append(rot.copy())
+    return np.asarray(out)
