@@ -174,6 +174,12 @@ class LightCurves:
 def _resolve(effects: Sequence[EffectSetting]) -> dict[str, list[tuple[Effect, EffectSetting]]]:
     by_stage: dict[str, list[tuple[Effect, EffectSetting]]] = {s: [] for s in STAGES}
     for setting in effects:
+        if setting.draws:
+            raise InputError(
+                f"effect {setting.name}: parameters drawn per curve "
+                f"({', '.join(k for k, _, _ in setting.draws)}) need a dataset "
+                "(rsolc simulate); give values here"
+            )
         effect = get_effect(setting.name)
         by_stage[effect.stage].append((effect, setting))
     return by_stage
@@ -303,6 +309,53 @@ def simulate_curves(
     ).reshape(shape)
     return LightCurves(
         geometry, body, reflection, signal, magnitude, signal_e, counts, tuple(effects)
+    )
+
+
+def _row(value: Any, c: int) -> Any:
+    return None if value is None else value[c : c + 1]
+
+
+def geometry_row(geometry: Geometry, c: int) -> Geometry:
+    """Curve ``c`` of a batch as a batch of one."""
+    return Geometry(
+        times_s=geometry.times_s,
+        **{
+            f: _row(getattr(geometry, f), c)
+            for f in Geometry.__dataclass_fields__
+            if f != "times_s"
+        },
+    )
+
+
+def _stack(items: Sequence[Any]) -> Any:
+    """Concatenate dataclasses of (1, ...) arrays along the curve axis (None stays None)."""
+    first = items[0]
+    values = {}
+    for f in first.__dataclass_fields__:
+        column = [getattr(x, f) for x in items]
+        if f == "times_s" or f == "effects":
+            values[f] = column[0]
+        elif all(v is None for v in column):
+            values[f] = None
+        elif any(v is None for v in column):
+            raise ValueError(f"cannot stack {f}: present in some curves only")
+        else:
+            values[f] = np.concatenate(column, axis=0)
+    return type(first)(**values)
+
+
+def stack_curves(parts: Sequence[LightCurves]) -> LightCurves:
+    """Light curves of single-curve runs as one batch (effects: those of the first)."""
+    return LightCurves(
+        geometry=_stack([p.geometry for p in parts]),
+        body=_stack([p.body for p in parts]),
+        reflection=_stack([p.reflection for p in parts]),
+        signal=_stack([p.signal for p in parts]),
+        magnitude=np.concatenate([p.magnitude for p in parts]),
+        signal_e=np.concatenate([p.signal_e for p in parts]),
+        counts=np.concatenate([p.counts for p in parts]),
+        effects=parts[0].effects,
     )
 
 

@@ -289,3 +289,51 @@ def test_cli_unknown_effect_is_one_line_and_exit_2(tmp_path: Path) -> None:
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and "unknown effect 'no_such_effect'; known effects:" in lines[0]
     assert not out.exists()
+
+
+# --------------------------------------------------------------------------- per-curve draws
+
+
+def test_parameters_drawn_per_curve_parse_round_trip_and_refuse_bad_ranges() -> None:
+    (s,) = parse_effects("scintillation:c_y=1..2.5")
+    assert s.draws == (("c_y", 1.0, 2.5),) and s.values["c_y"] == 1.75
+    assert effects_from_json(effects_to_json([s])) == (s,)
+    assert parse_effects(str(s)) == (s,)
+    with pytest.raises(InputError, match=r"draw of c_y: 2\.5\.\.1 is empty"):
+        parse_effects("scintillation:c_y=2.5..1")
+    with pytest.raises(InputError, match=r"c_y = '9' is outside \[0, 5\]"):
+        parse_effects("scintillation:c_y=1..9")
+
+
+def test_parameters_drawn_per_curve_are_refused_outside_datasets(engine: Engine) -> None:  # noqa: F811
+    from rsolc import observe
+
+    with pytest.raises(InputError, match=r"drawn per curve .* need a dataset"):
+        observe(
+            engine.model,
+            engine.telescope,
+            engine.site,
+            [[0.0, 0.6, 0.8]],
+            [[0.0, 0.0, 1.0]],
+            600.0,
+            30.0,
+            effects=parse_effects("scintillation:c_y=1..2"),
+        )
+
+
+def test_dataset_curves_draw_their_own_strengths_and_store_them(engine: Engine) -> None:  # noqa: F811
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    cfg = SimulationConfig(n_curves=6, seed=4, effects=parse_effects("scintillation:c_y=1..3"))
+    drawn = simulate_block(0, 6, cfg, *args)
+    c_y = drawn["meta/effect_scintillation_c_y"]
+    assert np.all((c_y >= 1) & (c_y <= 3)) and np.unique(c_y).size == 6
+    # Each curve is the curve simulated with its drawn value fixed.
+    for c in (0, 4):
+        fixed = dataclasses.replace(
+            cfg, effects=parse_effects(f"scintillation:c_y={float(c_y[c])!r}")
+        )
+        one = simulate_block(0, 6, fixed, *args)
+        for key in ("counts", "series/variance", "series/electrons"):
+            np.testing.assert_array_equal(drawn[key][c], one[key][c])
+    again = simulate_block(4, 2, cfg, *args)  # the draw belongs to the curve, not the block
+    np.testing.assert_array_equal(again["meta/effect_scintillation_c_y"], c_y[4:])

@@ -25,9 +25,10 @@ from rsolc.dataset.draws import (
     usable_passes,
 )
 from rsolc.geometry.frames import unit_rows
-from rsolc.pipeline import Geometry, simulate_curves
+from rsolc.pipeline import Geometry, LightCurves, geometry_row, simulate_curves, stack_curves
 from rsolc.radiometry.profiles import Site, Telescope
 from rsolc.reflectance.satellite import SatelliteModel
+from rsolc.rng import generator
 from rsolc.vocabulary import GEOMETRY_SERIES
 
 F64 = NDArray[np.float64]
@@ -112,17 +113,8 @@ def simulate_block(
         position_m=pos * 1e3,
         sun_distance_m=geo["sun_distance_km"] * 1e3,
     )
-    lc = simulate_curves(
-        model,
-        telescope,
-        site,
-        geometry,
-        [FixedAxisAttitude(d.maneuver, d.axis, d.initial) for d in draws],
-        seed=cfg.seed,
-        first_curve_index=first,
-        effects=cfg.effects,
-        threads=threads,
-    )
+    attitudes = [FixedAxisAttitude(d.maneuver, d.axis, d.initial) for d in draws]
+    lc, drawn = _run_pipeline(cfg, model, telescope, site, geometry, attitudes, first, threads)
     out: dict[str, Any] = {
         "counts": lc.counts.astype(np.int32),
         "labels": np.array([d.label for d in draws], dtype=np.int8),
@@ -139,7 +131,58 @@ def simulate_block(
         if k.startswith("series/"):
             out[k] = out[k].astype(np.float32)
     out.update(_metadata(draws, geo, lc.signal.snr, lc.magnitude))
+    out.update(drawn)
     return out
+
+
+def _run_pipeline(
+    cfg: SimulationConfig,
+    model: SatelliteModel,
+    telescope: Telescope,
+    site: Site,
+    geometry: Geometry,
+    attitudes: list[FixedAxisAttitude],
+    first: int,
+    threads: int,
+) -> tuple[LightCurves, dict[str, F64]]:
+    """The pipeline over the block; effects with parameters drawn per curve run
+    curve by curve, each with its own draw (returned as ``meta/effect_*``)."""
+    if not any(e.draws for e in cfg.effects):
+        lc = simulate_curves(
+            model,
+            telescope,
+            site,
+            geometry,
+            attitudes,
+            seed=cfg.seed,
+            first_curve_index=first,
+            effects=cfg.effects,
+            threads=threads,
+        )
+        return lc, {}
+    n_c = geometry.shape[0]
+    drawn = {f"meta/effect_{e.name}_{k}": np.empty(n_c) for e in cfg.effects for k, _, _ in e.draws}
+    parts: list[LightCurves] = []
+    for c in range(n_c):
+        rng = generator(cfg.seed, first + c, "effects")
+        settings = tuple(e.drawn(rng) for e in cfg.effects)
+        for e, s in zip(cfg.effects, settings, strict=True):
+            for k, _, _ in e.draws:
+                drawn[f"meta/effect_{e.name}_{k}"][c] = s.values[k]
+        parts.append(
+            simulate_curves(
+                model,
+                telescope,
+                site,
+                geometry_row(geometry, c),
+                [attitudes[c]],
+                seed=cfg.seed,
+                first_curve_index=first + c,
+                effects=settings,
+                threads=threads,
+            )
+        )
+    return stack_curves(parts), drawn
 
 
 def _metadata(

@@ -12,10 +12,14 @@ optionally followed by ``:name=value`` parameter settings::
 
     scintillation,time_offset:offset_s=0.1
     earth_shadow:h_atm_km=40:grazing_scale=2
+    scintillation:c_y=1..2.5
 
-Parameters not given take their defaults. Settings are stored as JSON (key
+Parameters not given take their defaults. ``LO..HI`` draws the parameter per
+curve, uniformly in [LO, HI] (datasets only: ``rsolc simulate``; each curve's
+draw comes from its own key and is stored with it). Settings are stored as JSON (key
 ``effects``) in dataset attributes, ECSV metadata and the simulation config:
-``[{"name": ..., "params": {...}}, ...]`` with every parameter written out.
+``[{"name": ..., "params": {...}}, ...]`` with every parameter written out
+(and ``"draws": {param: [lo, hi]}`` where parameters are drawn per curve).
 """
 
 from __future__ import annotations
@@ -114,22 +118,42 @@ class Effect:
         known = ", ".join(p.name for p in self.parameters) or "none"
         raise InputError(f"effect {self.name}: unknown parameter {name!r}; its parameters: {known}")
 
-    def setting(self, **values: float) -> EffectSetting:
-        """A validated setting of this effect (defaults for what is not given)."""
+    def _value(self, key: str, raw: Any) -> float:
+        p = self.parameter(key)
+        try:
+            value = float(raw)
+        except (TypeError, ValueError):
+            raise InputError(f"effect {self.name}: {key} = {raw!r} is not a number") from None
+        if not (math.isfinite(value) and p.lower <= value <= p.upper):
+            raise InputError(
+                f"effect {self.name}: {key} = {raw!r} is outside "
+                f"[{p.lower:g}, {p.upper:g}]{' ' + p.unit if p.unit else ''}"
+            )
+        return value
+
+    def setting(
+        self, draws: Mapping[str, Sequence[Any]] | None = None, **values: float
+    ) -> EffectSetting:
+        """A validated setting of this effect (defaults for what is not given).
+
+        ``draws`` maps parameters drawn per curve to their ``(lo, hi)`` range;
+        such a parameter's fixed value is the range's middle.
+        """
         params: dict[str, float] = {p.name: p.default for p in self.parameters}
         for key, raw in values.items():
-            p = self.parameter(key)
-            try:
-                value = float(raw)
-            except (TypeError, ValueError):
-                raise InputError(f"effect {self.name}: {key} = {raw!r} is not a number") from None
-            if not (math.isfinite(value) and p.lower <= value <= p.upper):
+            params[key] = self._value(key, raw)
+        ranges: list[tuple[str, float, float]] = []
+        for key, pair in (draws or {}).items():
+            if isinstance(pair, (str, bytes)) or not isinstance(pair, Sequence) or len(pair) != 2:
                 raise InputError(
-                    f"effect {self.name}: {key} = {raw!r} is outside "
-                    f"[{p.lower:g}, {p.upper:g}]{' ' + p.unit if p.unit else ''}"
+                    f"effect {self.name}: draw of {key} must be [lo, hi], got {pair!r}"
                 )
-            params[key] = value
-        return EffectSetting(self.name, tuple(params.items()))
+            lo, hi = self._value(key, pair[0]), self._value(key, pair[1])
+            if lo > hi:
+                raise InputError(f"effect {self.name}: draw of {key}: {lo:g}..{hi:g} is empty")
+            ranges.append((key, lo, hi))
+            params[key] = 0.5 * (lo + hi)
+        return EffectSetting(self.name, tuple(params.items()), tuple(ranges))
 
 
 @dataclass(frozen=True)
@@ -138,6 +162,8 @@ class EffectSetting:
 
     name: str
     params: tuple[tuple[str, float], ...] = field(default=())
+    #: Parameters drawn per curve: (name, lo, hi).
+    draws: tuple[tuple[str, float, float], ...] = field(default=())
 
     @property
     def values(self) -> dict[str, float]:
@@ -145,12 +171,37 @@ class EffectSetting:
         return dict(self.params)
 
     def as_dict(self) -> dict[str, Any]:
-        """``{"name": ..., "params": {...}}`` (the stored form)."""
-        return {"name": self.name, "params": self.values}
+        """``{"name": ..., "params": {...}}`` (the stored form), with ``"draws"``
+        where parameters are drawn per curve."""
+        out: dict[str, Any] = {"name": self.name, "params": self.values}
+        if self.draws:
+            out["draws"] = {k: [lo, hi] for k, lo, hi in self.draws}
+        return out
+
+    def drawn(self, rng: Any) -> EffectSetting:
+        """A setting with each drawn parameter replaced by one uniform draw from ``rng``
+        (a numpy Generator; parameters in the order they were declared)."""
+        if not self.draws:
+            return self
+        values = self.values
+        for key, lo, hi in self.draws:
+            values[key] = float(rng.uniform(lo, hi)) if hi > lo else lo
+        return EffectSetting(self.name, tuple(values.items()))
 
     def __str__(self) -> str:
         # repr of a float is the shortest text that reads back to the same value.
-        return ":".join([self.name, *(f"{k}={float(v)!r}" for k, v in self.params)])
+        ranges = {k: (lo, hi) for k, lo, hi in self.draws}
+        return ":".join(
+            [
+                self.name,
+                *(
+                    f"{k}={float(ranges[k][0])!r}..{float(ranges[k][1])!r}"
+                    if k in ranges
+                    else f"{k}={float(v)!r}"
+                    for k, v in self.params
+                ),
+            ]
+        )
 
 
 _REGISTRY: dict[str, Effect] = {}
@@ -207,15 +258,20 @@ def parse_effects(text: str | None) -> tuple[EffectSetting, ...]:
         if not name:
             raise InputError(f"--physics {text!r}: empty effect name")
         values: dict[str, str] = {}
+        draws: dict[str, list[str]] = {}
         for a in assignments:
             key, sep, value = a.partition("=")
             if not sep or not key.strip():
                 raise InputError(
-                    f"--physics {text!r}: {a!r} is not PARAMETER=VALUE "
+                    f"--physics {text!r}: {a!r} is not PARAMETER=VALUE or PARAMETER=LO..HI "
                     "(syntax: name[:param=value...][,name...])"
                 )
-            values[key.strip()] = value.strip()
-        out.append(get_effect(name).setting(**values))  # type: ignore[arg-type]
+            lo, dots, hi = value.strip().partition("..")
+            if dots:
+                draws[key.strip()] = [lo.strip(), hi.strip()]
+            else:
+                values[key.strip()] = value.strip()
+        out.append(get_effect(name).setting(draws, **values))  # type: ignore[arg-type]
     return check_unique(out)
 
 
@@ -244,7 +300,9 @@ def effects_from_json(items: Any, *, where: str = "effects") -> tuple[EffectSett
         if not isinstance(item, Mapping) or not isinstance(item.get("name"), str):
             raise InputError(f"{where}: each effect needs a name, got {item!r}")
         params = item.get("params", {})
-        if not isinstance(params, Mapping):
-            raise InputError(f"{where}: params of {item['name']!r} must be a mapping")
-        out.append(get_effect(item["name"]).setting(**params))
+        draws = item.get("draws", {})
+        if not isinstance(params, Mapping) or not isinstance(draws, Mapping):
+            raise InputError(f"{where}: params and draws of {item['name']!r} must be mappings")
+        fixed = {k: v for k, v in params.items() if k not in draws}
+        out.append(get_effect(item["name"]).setting(draws, **fixed))
     return check_unique(out)
