@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from rsolc_cli.options import number, overwrite_option
+from rsolc_cli.options import number, overwrite_option, seed_option
 
 
 @click.group()
@@ -126,3 +126,66 @@ def plot_dataset_cmd(file: str, output: str, overwrite: bool) -> None:
 
     out = plot_dataset(read_dataset(file), output)
     click.echo(f"wrote {out}")
+
+
+@plot.command("effect")
+@click.argument("physics", metavar="EFFECTS")
+@click.option(
+    "--index",
+    "-i",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0, 10**9),
+    help="Curve of the default configuration (as `rsolc simulate` draws it).",
+)
+@seed_option()
+@click.option(
+    "-o", "--output", type=click.Path(dir_okay=False), default="effect.png", show_default=True
+)
+@click.option("--json", "json_out", is_flag=True, help="Also print Δχ² and the curve as JSON.")
+@overwrite_option(help="Replace an existing figure.")
+def plot_effect_cmd(
+    physics: str, index: int, seed: int, output: str, json_out: bool, overwrite: bool
+) -> None:
+    """The same curve with and without optional physics, and the difference over the noise.
+
+    EFFECTS uses the --physics syntax (docs/formats.md). The curve is curve
+    INDEX of `rsolc simulate --seed SEED` on the shipped defaults; the
+    figure shows the expected signal both ways, (mu_with - mu)/sigma and the
+    cumulative delta-chi^2 a fit without the effect would be left with.
+
+    \b
+    Example:
+      rsolc plot effect earthshine:albedo=0.3 --index 12 -o earthshine.png
+      rsolc plot effect "earth_shadow,twilight_sky" --index 5 --seed 2
+    """
+    check_figure(output, overwrite)
+    import json
+
+    from rsolc.dataset.compare import compare_effects
+    from rsolc.dataset.draws import SimulationConfig
+    from rsolc.dataset.jobs import _load, prepare_job
+    from rsolc.physics import parse_effects
+    from rsolc.plots.effects import plot_effect_comparison
+
+    effects = parse_effects(physics)
+    state = _load(prepare_job())
+    cfg = SimulationConfig(n_curves=1, seed=seed)  # curve INDEX's draws need no others
+    cmp = compare_effects(index, cfg, state, effects)
+    out = plot_effect_comparison(cmp, output)
+    if json_out:
+        click.echo(
+            json.dumps(
+                {
+                    "figure": str(out),
+                    "effects": [e.as_dict() for e in effects],
+                    "delta_chi2": cmp.delta_chi2,
+                    "max_abs_normalised_difference": cmp.max_abs_normalised_difference,
+                    "curve": cmp.meta,
+                }
+            )
+        )
+    else:
+        click.echo(
+            f"wrote {out} (delta chi^2 = {cmp.delta_chi2:.1f} over {cmp.time_s.size} samples)"
+        )

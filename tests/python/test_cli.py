@@ -9,7 +9,10 @@ from pathlib import Path
 
 import pytest
 
+from rsolc.dataset.jobs import JobInputs
+
 from .conftest import TEST_DATA
+from .test_simulate import job  # noqa: F401 - session fixture
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
@@ -93,3 +96,21 @@ def test_bad_option_value_exits_2() -> None:
     out = run("demo", "--curves", "0")
     assert out.returncode == 2
     assert "Traceback" not in out.stderr
+
+
+def test_plot_effect_writes_the_figure_and_reports_delta_chi2(
+    tmp_path: Path,
+    job: JobInputs,  # noqa: F811 - the session fixture: its pass cache is reused
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("RSOLC_CACHE_DIR", str(Path(job.passes).parent))
+    out = tmp_path / "fx.png"
+    r = run("plot", "effect", "time_offset:offset_s=0.2", "--index", "1", "-o", str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    report = json.loads(r.stdout)
+    assert report["figure"] == str(out) and out.stat().st_size > 5000
+    assert report["delta_chi2"] > 0 and report["curve"]["curve_index"] == 1
+    again = run("plot", "effect", "time_offset", "-o", str(out))
+    assert again.returncode == 2 and "--overwrite" in again.stderr
+    bad = run("plot", "effect", "earthshine:albedo=3", "-o", str(tmp_path / "x.png"))
+    assert bad.returncode == 2 and "albedo" in bad.stderr and "Traceback" not in bad.stderr

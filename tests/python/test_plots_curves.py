@@ -15,6 +15,7 @@ from rsolc.plots.curves import plot_curve
 from rsolc.plots.dataset import plot_dataset
 
 from .test_recording import curve_meta, curve_series, write_fake_dataset
+from .test_simulate import Engine, engine, job  # noqa: F401 - session fixtures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -88,3 +89,32 @@ def test_missing_output_directory_is_an_input_error(
 ) -> None:
     with pytest.raises(InputError, match="output directory does not exist"):
         plot_dataset(dataset, tmp_path / "no" / "such.png")
+
+
+def test_effect_comparison_figure_and_numbers(tmp_path: Path, engine: Engine) -> None:  # noqa: F811
+    from rsolc.dataset.compare import compare_effects
+    from rsolc.dataset.draws import SimulationConfig
+    from rsolc.physics import parse_effects
+    from rsolc.plots.effects import plot_effect_comparison
+
+    state = {
+        "catalog": engine.catalog,
+        "model": engine.model,
+        "telescope": engine.telescope,
+        "site": engine.site,
+    }
+    cfg = SimulationConfig(n_curves=1, seed=3)
+    cmp = compare_effects(2, cfg, state, parse_effects("scintillation:c_y=2"))
+    # Scintillation changes the noise only: the same mean, a larger variance.
+    np.testing.assert_array_equal(cmp.mean_with, cmp.mean_without)
+    assert cmp.delta_chi2 == 0.0 and not np.array_equal(cmp.counts_with, cmp.counts_without)
+    offset = compare_effects(2, cfg, state, parse_effects("time_offset:offset_s=0.5"))
+    d = offset.normalised_difference
+    assert offset.delta_chi2 == pytest.approx(float(np.nansum(d * d)))
+    assert offset.delta_chi2 > 0 and offset.max_abs_normalised_difference > 0
+    out = plot_effect_comparison(offset, tmp_path / "effect.png")
+    assert_figure(out)
+    with pytest.raises(InputError, match="name the effects"):
+        compare_effects(2, cfg, state, ())
+    with pytest.raises(InputError, match="fixed values"):
+        compare_effects(2, cfg, state, parse_effects("scintillation:c_y=1..2"))
