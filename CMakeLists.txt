@@ -27,6 +27,8 @@ else()
   set(RSOLC_NLOPT NLopt::nlopt)
 endif()
 find_package(assimp 5.2 REQUIRED)
+# Ray casting for self-shadowing (libembree-dev).
+find_package(embree 3.12 REQUIRED)
 find_package(Threads REQUIRED)
 
 # The engine: a static PIC library linked into both _core and the tests.
@@ -39,10 +41,11 @@ add_library(rsolc_engine STATIC
   cpp/src/noise.cpp
   cpp/src/optimize.cpp
   cpp/src/parallel.cpp
-  cpp/src/radiometry.cpp)
+  cpp/src/radiometry.cpp
+  cpp/src/visibility.cpp)
 target_include_directories(rsolc_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cpp/include)
 target_link_libraries(rsolc_engine PUBLIC Eigen3::Eigen PRIVATE ${RSOLC_NLOPT} assimp::assimp
-                      Threads::Threads)
+                      embree Threads::Threads)
 target_compile_options(rsolc_engine PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-math-errno -fno-trapping-math -ffp-contract=off -fopenmp-simd>)
 
@@ -58,7 +61,8 @@ if(RSOLC_BUILD_PYTHON)
     python/bindings/bind_nn.cpp
     python/bindings/bind_noise.cpp
     python/bindings/bind_optimize.cpp
-    python/bindings/bind_radiometry.cpp)
+    python/bindings/bind_radiometry.cpp
+    python/bindings/bind_visibility.cpp)
   target_link_libraries(_core PRIVATE rsolc_engine)
   target_compile_definitions(_core PRIVATE RSOLC_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core DESTINATION rsolc)
@@ -79,7 +83,8 @@ if(BUILD_TESTING)
     tests/cpp/test_nn.cpp
     tests/cpp/test_noise.cpp
     tests/cpp/test_optimize.cpp
-    tests/cpp/test_radiometry.cpp)
+    tests/cpp/test_radiometry.cpp
+    tests/cpp/test_visibility.cpp)
   target_link_libraries(rsolc_tests PRIVATE rsolc_engine GTest::gtest_main)
   target_compile_definitions(rsolc_tests PRIVATE
     RSOLC_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")

@@ -11,7 +11,7 @@ want_tests=0
 [ "${1:-}" = "--test" ] && want_tests=1
 
 debs=(build-essential cmake ninja-build pkg-config python3 python3-venv python3-dev libeigen3-dev libnlopt-cxx-dev
-      libassimp-dev libgtest-dev)
+      libassimp-dev libembree-dev libgtest-dev)
 missing=()
 for p in "${debs[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

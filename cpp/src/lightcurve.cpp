@@ -10,6 +10,7 @@
 
 #include "rsolc/parallel.hpp"
 #include "rsolc/radiometry.hpp"
+#include "rsolc/visibility.hpp"
 
 namespace rsolc {
 
@@ -38,6 +39,7 @@ FacetTable::FacetTable(const double* normals, const double* areas, const int* ma
   std::vector<std::vector<std::size_t>> by_material(n_materials);
   std::vector<double> nx, ny, nz, ar;
   std::vector<int> mat;
+  std::vector<std::uint32_t> first_input;
   for (std::size_t j = 0; j < n_facets; ++j) {
     const double* n = normals + 3 * j;
     std::size_t slot = nx.size();
@@ -53,6 +55,7 @@ FacetTable::FacetTable(const double* normals, const double* areas, const int* ma
     ny.push_back(n[1]);
     nz.push_back(n[2]);
     ar.push_back(areas[j]);
+    first_input.push_back(static_cast<std::uint32_t>(j));
     mat.push_back(material[j]);
     by_material[static_cast<std::size_t>(material[j])].push_back(slot);
   }
@@ -64,6 +67,7 @@ FacetTable::FacetTable(const double* normals, const double* areas, const int* ma
       ny_.push_back(ny[slot]);
       nz_.push_back(nz[slot]);
       area_.push_back(ar[slot]);
+      input_.push_back(first_input[slot]);
     }
   }
 }
@@ -190,17 +194,23 @@ void kept_terms(std::size_t kept, const BeardMaxwell& m, Scratch& w) {
 // sample, so results do not depend on vector width or thread count.
 void sample_block(const FacetTable& f, const std::vector<BeardMaxwell>& mats, const Vec3* sun,
                   const Vec3* obs, std::size_t nb, double* intensity, double* material_area,
-                  double* projected, Scratch& w) {
+                  double* projected, Scratch& w, const Visibility* vis) {
   const std::size_t n_mat = f.n_materials();
   const double* nx = f.nx();
   const double* ny = f.ny();
   const double* nz = f.nz();
   const double* area = f.area();
   PairGeometry geo[kBlock];
+  Visibility::Cells sun_cells[kBlock], obs_cells[kBlock];
+  const std::uint32_t* input = f.input_index();
   for (std::size_t b = 0; b < nb; ++b) {
     geo[b] = pair_geometry(sun[b], obs[b]);
     intensity[b] = 0.0;
     projected[b] = 0.0;
+    if (vis) {
+      sun_cells[b] = vis->locate(sun[b]);
+      obs_cells[b] = vis->locate(obs[b]);
+    }
   }
   for (std::size_t mi = 0; mi < n_mat; ++mi) {
     const std::size_t begin = f.group_begin(mi), end = f.group_end(mi);
@@ -211,8 +221,18 @@ void sample_block(const FacetTable& f, const std::vector<BeardMaxwell>& mats, co
       const PairGeometry& g = geo[b];
       const MaterialTerms mt = material_terms(mats[mi], g);
       const double scale = 0.25 * mt.fresnel * mats[mi].B;
-      projected[b] +=
+      const double proj =
           facet_cosines(f, begin, end, sun[b], obs[b], w.all_ci.data(), w.all_cr.data());
+      if (vis) {
+        // The projected area counts only what the observer sees.
+        double seen = 0.0;
+        for (std::size_t j = 0; j < end - begin; ++j)
+          if (w.all_cr[j] > 0.0)
+            seen += area[begin + j] * w.all_cr[j] * vis->seen(input[begin + j], obs_cells[b]);
+        projected[b] += seen;
+      } else {
+        projected[b] += proj;
+      }
       if (!g.valid) continue;  // s = -o: no facet faces both
       // Indices of the facets facing both directions, without a branch.
       std::size_t n_kept = 0;
@@ -228,7 +248,9 @@ void sample_block(const FacetTable& f, const std::vector<BeardMaxwell>& mats, co
         w.ci[kept + i] = w.all_ci[j];
         w.cr[kept + i] = w.all_cr[j];
         w.q[kept + i] = dx * dx + dy * dy + dz * dz;
-        w.area[kept + i] = area[begin + j];
+        w.area[kept + i] =
+            vis ? area[begin + j] * vis->lit_and_seen(input[begin + j], sun_cells[b], obs_cells[b])
+                : area[begin + j];
         w.spec_scale[kept + i] = scale;
         w.shadow_exp[kept + i] = mt.shadow_exp;
       }
@@ -285,7 +307,7 @@ void reflected_intensity(const FacetTable& facets, const KernelBatch& batch,
           const std::size_t idx = set * batch.n_samples + t0;
           sample_block(facets, mats, sun, obs, nb, out.intensity + idx,
                        out.material_area ? out.material_area + idx * n_mat : nullptr, projected,
-                       scratch);
+                       scratch, batch.visibility);
           if (out.projected_area) std::copy(projected, projected + nb, out.projected_area + idx);
         }
       },

@@ -33,7 +33,8 @@ void collect(const aiScene* scene, const aiNode* node, const aiMatrix4x4& parent
 }  // namespace
 
 Mesh load_mesh(const std::string& path, const std::vector<std::string>& material_names,
-               double scale, const std::string& default_material) {
+               double scale, const std::string& default_material,
+               const std::map<std::string, std::string>& aliases) {
   require(scale > 0.0 && std::isfinite(scale), "mesh scale must be > 0");
   Assimp::Importer importer;
   // No aiProcess_FindDegenerates: rsolc drops and counts zero-area faces
@@ -47,6 +48,7 @@ Mesh load_mesh(const std::string& path, const std::vector<std::string>& material
     aiString name;
     scene->mMaterials[i]->Get(AI_MATKEY_NAME, name);
     std::string mat = name.C_Str();
+    if (const auto alias = aliases.find(mat); alias != aliases.end()) mat = alias->second;
     if ((mat == AI_DEFAULT_MATERIAL_NAME || mat.empty()) && !default_material.empty())
       mat = default_material;
     for (std::size_t k = 0; k < material_names.size(); ++k)
@@ -100,6 +102,8 @@ Mesh load_mesh(const std::string& path, const std::vector<std::string>& material
         mesh.normals.push_back(normal[c]);
         mesh.centroids.push_back(centroid[c]);
       }
+      for (int k = 0; k < 3; ++k)
+        for (int c = 0; c < 3; ++c) mesh.corners.push_back(v[k][c]);
       mesh.areas.push_back(area);
       mesh.material.push_back(mat);
     }
@@ -111,8 +115,13 @@ Mesh load_mesh(const std::string& path, const std::vector<std::string>& material
   for (std::size_t j = 0; j < mesh.areas.size(); ++j)
     for (int c = 0; c < 3; ++c)
       volume += mesh.centroids[3 * j + c] * mesh.normals[3 * j + c] * mesh.areas[j] / 3.0;
-  if (volume < -1e-6 * std::pow(extent2, 1.5))
+  if (volume < -1e-6 * std::pow(extent2, 1.5)) {
     for (double& n : mesh.normals) n = -n;
+    // Keep each triangle's winding with its normal.
+    for (std::size_t j = 0; j < mesh.areas.size(); ++j)
+      for (int c = 0; c < 3; ++c)
+        std::swap(mesh.corners[9 * j + 3 + c], mesh.corners[9 * j + 6 + c]);
+  }
   return mesh;
 }
 

@@ -1,6 +1,9 @@
 #include "bindings.hpp"
 
+#include <optional>
+
 #include "rsolc/lightcurve.hpp"
+#include "rsolc/visibility.hpp"
 
 namespace rsolc_py {
 
@@ -9,7 +12,7 @@ void bind_lightcurve(py::module_& m) {
       "reflected_intensity",
       [](const py::object& normals, const py::object& areas, const py::object& material_index,
          const py::object& materials, const py::object& sun, const py::object& observer,
-         int threads, bool merge_parallel) {
+         int threads, bool merge_parallel, const py::object& visibility, int grid_n) {
         auto nr = array_arg<double>(normals, "normals", {-1, 3}, "(F, 3)");
         const py::ssize_t f = nr.shape(0);
         auto ar = array_arg<double>(areas, "areas", {f}, "(F,) like normals");
@@ -57,17 +60,30 @@ void bind_lightcurve(py::module_& m) {
         const double* np_ = nr.data();
         const double* ap = ar.data();
         const std::int32_t* mp = mi.data();
+        std::optional<py::array_t<std::uint8_t, py::array::c_style>> masks;
+        if (!visibility.is_none()) {
+          const rsolc::DirectionGrid grid(grid_n);
+          masks = array_arg<std::uint8_t>(visibility, "visibility",
+                                          {static_cast<py::ssize_t>(grid.size()), f},
+                                          "(6 grid_n^2, F) uint8");
+        }
         {
           py::gil_scoped_release release;
+          std::optional<rsolc::Visibility> vis;
+          if (masks) {
+            vis.emplace(masks->data(), static_cast<std::size_t>(f), grid_n);
+            batch.visibility = &*vis;
+          }
+          // Masks belong to input facets: no merging under self-shadowing.
           const rsolc::FacetTable table(np_, ap, mp, static_cast<std::size_t>(f),
-                                        static_cast<std::size_t>(n_mat), merge_parallel);
+                                        static_cast<std::size_t>(n_mat), merge_parallel && !masks);
           rsolc::reflected_intensity(table, batch, out, threads);
         }
         return py::make_tuple(intensity, material_area, projected);
       },
       py::arg("normals"), py::arg("areas"), py::arg("material_index"), py::arg("materials"),
-      py::arg("sun"), py::arg("observer"), py::arg("threads") = 0,
-      py::arg("merge_parallel") = true);
+      py::arg("sun"), py::arg("observer"), py::arg("threads") = 0, py::arg("merge_parallel") = true,
+      py::arg("visibility") = py::none(), py::arg("grid_n") = 0);
 
   m.def(
       "apparent_magnitude",

@@ -76,5 +76,6 @@ void bind_nn(py::module_& m);
 void bind_noise(py::module_& m);
 void bind_optimize(py::module_& m);
 void bind_radiometry(py::module_& m);
+void bind_visibility(py::module_& m);
 
 }  // namespace rsolc_py

@@ -18,4 +18,5 @@ PYBIND11_MODULE(_core, m) {
   rsolc_py::bind_noise(m);
   rsolc_py::bind_optimize(m);
   rsolc_py::bind_radiometry(m);
+  rsolc_py::bind_visibility(m);
 }

@@ -50,13 +50,25 @@ def reflected_intensity(
     observer: F64,
     threads: int = 0,
     merge_parallel: bool = True,
+    visibility: NDArray[np.uint8] | None = None,
+    grid_n: int = 0,
 ) -> tuple[F64, F64, F64]: ...
 def apparent_magnitude(intensity: F64, range_m: F64) -> F64: ...
 
 # mesh
 def load_mesh(
-    path: str, material_names: list[str], scale: float = 1.0, default_material: str = ""
+    path: str,
+    material_names: list[str],
+    scale: float = 1.0,
+    default_material: str = "",
+    aliases: dict[str, str] = ...,
 ) -> dict[str, Any]: ...
+
+# visibility (self-shadowing: Embree ray casting over a cube-map direction grid)
+def visibility_masks(
+    corners: F64, normals: F64, grid_n: int, threads: int = 0
+) -> NDArray[np.uint8]: ...
+def grid_directions(grid_n: int) -> F64: ...
 
 # nn (sequential 1-D networks from Keras layer dicts; see rsolc.ml.export)
 class NNModel:

@@ -145,7 +145,8 @@ class StageContext:
     ``params`` holds the effect's parameter values; ``geometry`` is the
     (possibly effect-modified) geometry of the batch; ``attitudes`` its
     curves' attitude models (empty before the attitude stage); ``threads``
-    the engine threads.
+    the engine threads; ``body`` the mesh-frame directions (after the
+    attitude stage).
     """
 
     model: SatelliteModel
@@ -155,6 +156,7 @@ class StageContext:
     params: Mapping[str, float] = field(default_factory=dict)
     attitudes: tuple[AttitudeModel, ...] = ()
     threads: int = 0
+    body: BodyDirections | None = None
 
 
 @dataclass(frozen=True)
@@ -285,6 +287,7 @@ def simulate_curves(
     geometry = _apply(hooks["geometry"], geometry, ctx)
     ctx = replace(ctx, geometry=geometry, attitudes=tuple(attitudes))
     body = _apply(hooks["attitude"], to_body_frame(geometry, attitudes), ctx)
+    ctx = replace(ctx, body=body)
     reflection = _apply(
         hooks["reflectance"], Reflection(*model.reflect(body.sun, body.observer, threads)), ctx
     )

@@ -676,3 +676,112 @@ def test_npa_tumbling_refuses_what_it_cannot_do(engine: Engine) -> None:  # noqa
         _observe_synthetic("npa_tumbling")
     with pytest.raises(InputError, match="not a physical inertia tensor"):
         principal_axes(np.diag([1.0, 1.0, 3.0]))
+
+
+# --------------------------------------------------------------------------- self_shadowing
+
+
+def _mesh(tmp_path: object, text: str, name: str) -> object:
+    path = tmp_path / f"{name}.obj"  # type: ignore[operator]
+    path.write_text(text, encoding="utf-8")
+    return load_satellite(path, load_material_table(data_path(DEFAULT_MATERIALS)))
+
+
+def _unit(rng: np.random.Generator, n: int) -> np.ndarray:
+    v = rng.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1)[:, None]
+
+
+def test_self_shadowing_leaves_a_convex_mesh_unchanged(tmp_path: object) -> None:
+    from rsolc.physics.self_shadowing import shadowed_reflection
+    from rsolc.reflectance.shapes import box_obj
+
+    box = _mesh(tmp_path, box_obj((1.0, 0.6, 0.3)), "box")
+    rng = np.random.default_rng(9)
+    sun, obs = _unit(rng, 500), _unit(rng, 500)
+    plain = box.reflect(sun, obs)
+    shadowed = shadowed_reflection(box, sun, obs)
+    for a, b in zip(plain, shadowed, strict=True):
+        np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-15)
+
+
+def _grid_direction(face: int, i: int, j: int) -> np.ndarray:
+    from rsolc import _core
+    from rsolc.physics.self_shadowing import GRID_N
+
+    return np.asarray(_core.grid_directions(GRID_N)[face * GRID_N**2 + i * GRID_N + j])
+
+
+def test_self_shadowing_box_wing_matches_the_shadow_computed_by_hand(tmp_path: object) -> None:
+    from rsolc.physics.self_shadowing import shadowed_reflection
+    from rsolc.reflectance.shapes import box_wing_obj
+
+    # The Sun along a grid direction on the -y cube face: d = (0, -1, u)/|.|,
+    # u = 2 (34 + 1/2)/41 - 1 = 28/41 = cot(beta). The bus (top at z = 0.5, its
+    # +y face at y = 0.5) then shadows the wing's top (z = h) up to
+    # y = 0.5 + (0.5 - h) tan(beta); h is chosen so that edge is y = 1.2, a strip
+    # edge (the wing runs 0.7..2.7 in 20 strips): 0.5 m^2 of its 2 m^2 in shadow.
+    h = 0.5 - 0.7 * 28 / 41
+    wing = _mesh(tmp_path, box_wing_obj(wing_half_thickness_m=h, strips=20), "bw")
+    sun = _grid_direction(3, 34, 20)
+    np.testing.assert_allclose(sun, np.array([0.0, -1.0, 28 / 41]) / np.hypot(1.0, 28 / 41))
+    cos_b = float(sun[2])
+    panel = wing.materials.index("solar_panel")
+    above = np.array([0.0, 0.0, 1.0])
+    _, area, _ = shadowed_reflection(wing, sun[None], above[None])
+    _, bare, _ = wing.reflect(sun[None], above[None])
+    # (assimp reads vertices as float32: areas hold to ~1e-7.)
+    assert float(bare[0, panel]) == pytest.approx(2.0 * cos_b, rel=1e-6)
+    assert float(area[0, panel]) == pytest.approx(1.5 * cos_b, rel=1e-6)
+    # At zero phase what is lit is seen: the same 1.5 m^2, now cos^2.
+    _, zero, _ = shadowed_reflection(wing, sun[None], sun[None])
+    assert float(zero[0, panel]) == pytest.approx(1.5 * cos_b**2, rel=1e-6)
+    # The bus's top is lit and seen whole; nothing shadows it.
+    bus = wing.materials.index("aluminum")
+    assert float(area[0, bus]) == pytest.approx(float(bare[0, bus]), rel=1e-12)
+
+
+def test_self_shadowing_agrees_with_the_ray_traced_twin(tmp_path: object) -> None:
+    from rsolc.physics.self_shadowing import shadowed_reflection
+    from rsolc.reflectance.shapes import box_wing_obj
+
+    wing = _mesh(tmp_path, box_wing_obj(strips=10), "bw10")
+    rng = np.random.default_rng(12)
+    got_total, twin_total = 0.0, 0.0
+    for _ in range(6):
+        # Directions from above the wing, tilted toward the bus so it shadows.
+        sun = np.array([rng.uniform(-0.3, 0.3), -rng.uniform(0.3, 0.9), 1.0])
+        obs = np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 1.0])
+        sun, obs = sun / np.linalg.norm(sun), obs / np.linalg.norm(obs)
+        share = reference.self_shadowed_share(wing.corners, wing.normals, sun, obs)
+        weight = wing.areas * np.maximum(wing.normals @ sun, 0) * np.maximum(wing.normals @ obs, 0)
+        _, area, _ = shadowed_reflection(wing, sun[None], obs[None])
+        got_total += float(area.sum())
+        twin_total += float(np.sum(weight * share))
+        assert float(area.sum()) == pytest.approx(float(np.sum(weight * share)), rel=0.03)
+    assert got_total == pytest.approx(twin_total, rel=0.01)
+
+
+def test_self_shadowing_only_removes_light_on_simulated_passes(engine: Engine) -> None:  # noqa: F811
+    cfg = SimulationConfig(n_curves=4, seed=4)
+    args = (engine.catalog, engine.model, engine.telescope, engine.site)
+    plain = simulate_block(0, 4, cfg, *args)
+    shadow = simulate_block(
+        0, 4, dataclasses.replace(cfg, effects=parse_effects("self_shadowing")), *args
+    )
+    area0 = sum(v for k, v in plain.items() if k.startswith("series/area_"))
+    area1 = sum(v for k, v in shadow.items() if k.startswith("series/area_"))
+    assert np.all(area1 <= area0 * (1 + 1e-6) + 1e-9)
+
+
+def test_self_shadowing_refuses_open_meshes_and_bare_models(tmp_path: object) -> None:
+    from rsolc.physics.self_shadowing import shadowed_reflection
+
+    square = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl aluminum\nf 1 2 3\nf 1 3 4\n"
+    sheet = _mesh(tmp_path, square, "sheet")
+    d = np.array([[0.0, 0.0, 1.0]])
+    with pytest.raises(InputError, match="needs a closed surface: mesh 'sheet' has 4 edges"):
+        shadowed_reflection(sheet, d, d)
+    bare = dataclasses.replace(sheet, corners=None)
+    with pytest.raises(InputError, match="needs the mesh's triangles"):
+        shadowed_reflection(bare, d, d)

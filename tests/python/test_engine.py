@@ -54,8 +54,15 @@ def test_stl_with_default_material(tmp_path: Path, table) -> None:  # type: igno
     p = tmp_path / "t.stl"
     p.write_text("\n".join(lines) + "\n", encoding="ascii")
     _check_tetra(load_satellite(p, table, default_material="aluminum"))
+    # The shipped table names a default for faces that name none (aluminium) ...
+    assert table.default_material == "aluminum"
+    shipped = load_satellite(p, table)
+    assert set(shipped.material_index.tolist()) == {table.index("aluminum")}
+    # ... a table without one refuses them.
+    import dataclasses
+
     with pytest.raises(InputError, match="is not in the material table"):
-        load_satellite(p, table)
+        load_satellite(p, dataclasses.replace(table, default_material=None))
 
 
 def test_ply(tmp_path: Path, table) -> None:  # type: ignore[no-untyped-def]
@@ -227,3 +234,24 @@ def test_observe_rejects_bad_geometry(table) -> None:  # type: ignore[no-untyped
         observe(model, tel, site, s, s, 800.0, 95.0)
     with pytest.raises(InputError, match="non-zero"):
         observe(model, tel, site, np.zeros((5, 3)), s, 800.0, 30.0)
+
+
+def test_mesh_material_names_map_through_the_tables_aliases(tmp_path: Path) -> None:
+    # A CAD export names its material its own way (Blender: "Material").
+    (tmp_path / "cad.mtl").write_text("newmtl Material\nKd 0.8 0.8 0.8\n", encoding="ascii")
+    verts = "\n".join(f"v {x} {y} {z}" for x, y, z in TETRA_V)
+    faces = "\n".join("f " + " ".join(str(i + 1) for i in f) for f in TETRA_F)
+    mesh = tmp_path / "cad.obj"
+    mesh.write_text(f"mtllib cad.mtl\n{verts}\nusemtl Material\n{faces}\n", encoding="ascii")
+    shipped = load_material_table(data_path(DEFAULT_MATERIALS))
+    model = load_satellite(mesh, shipped)
+    assert set(model.material_index.tolist()) == {shipped.index("aluminum")}
+    table = tmp_path / "t.toml"
+    body = (data_path(DEFAULT_MATERIALS)).read_text(encoding="utf-8")
+    table.write_text(body.replace('Material = "aluminum"', 'Material = "gold"'), encoding="utf-8")
+    with pytest.raises(InputError, match=r"aliases\.Material.*'gold', which is not a material"):
+        load_material_table(table)
+    no_alias = tmp_path / "n.toml"
+    no_alias.write_text(body.replace('Material = "aluminum"', ""), encoding="utf-8")
+    with pytest.raises(InputError, match="material 'Material' is not in the material table"):
+        load_satellite(mesh, load_material_table(no_alias))

@@ -4,11 +4,14 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <vector>
 
 #include "rsolc/brdf.hpp"
 
 namespace rsolc {
+
+class Visibility;
 
 // Facets regrouped by material in structure-of-arrays form, so that the
 // inner loop runs over facets sharing one set of BRDF parameters. With
@@ -32,9 +35,12 @@ class FacetTable {
   const double* ny() const { return ny_.data(); }
   const double* nz() const { return nz_.data(); }
   const double* area() const { return area_.data(); }
+  // The input facet of each slot (its first, where parallel facets merged).
+  const std::uint32_t* input_index() const { return input_.data(); }
 
  private:
   std::vector<double> nx_, ny_, nz_, area_;
+  std::vector<std::uint32_t> input_;
   std::vector<std::size_t> group_begin_;
   std::size_t n_input_ = 0;
 };
@@ -51,6 +57,9 @@ struct KernelBatch {
   std::size_t geometry_stride = 0;
   std::size_t n_sets = 1;
   std::size_t n_samples = 0;
+  // Self-shadowing (rsolc/visibility.hpp): each facet's area is weighted by
+  // its share lit and seen; needs a FacetTable built unmerged.
+  const Visibility* visibility = nullptr;
 };
 
 struct KernelOutput {

@@ -5,7 +5,8 @@ imported; this package imports them all, so ``known_effects()`` sees every
 one. Effects so far: ``scintillation`` (noise stage), ``time_offset``
 (geometry stage), ``twilight_sky`` (radiometry stage), ``earth_shadow``
 (geometry stage), ``earthshine`` (reflectance stage), ``saturation`` (noise
-stage), ``npa_tumbling`` (attitude stage); docs/physics.md §12–18.
+stage), ``npa_tumbling`` (attitude stage), ``self_shadowing`` (reflectance
+stage); docs/physics.md §12–19.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from rsolc.physics import (
     npa_tumbling,
     saturation,
     scintillation,
+    self_shadowing,
     time_offset,
     twilight_sky,
 )
@@ -50,6 +52,7 @@ __all__ = [
     "registered",
     "saturation",
     "scintillation",
+    "self_shadowing",
     "time_offset",
     "twilight_sky",
 ]

@@ -7,7 +7,7 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rsolc.reference._common import FloatArray
 from rsolc.reference.radiometry import air_mass, sky_electron_rate
@@ -286,3 +286,56 @@ def torque_free_rotation(
         now = float(target)
         out.append(rot.copy())
     return np.asarray(out)
+
+
+def self_shadowed_share(
+    corners: ArrayLike,
+    normals: ArrayLike,
+    sun: ArrayLike,
+    observer: ArrayLike,
+    *,
+    subdivisions: int = 6,
+) -> FloatArray:
+    """Share of each facet both lit and seen (F,), by brute-force ray casting: each
+    triangle cut into subdivisions^2 congruent sub-triangles, whose centroids cast
+    rays (Moller-Trumbore against every triangle of the mesh) toward the Sun and the
+    observer; a point counts where neither ray is blocked and the facet faces both.
+    One direction pair (mesh frame, unit)."""
+    tri = np.asarray(corners, dtype=np.float64)
+    nrm = np.asarray(normals, dtype=np.float64)
+    s_dir = np.asarray(sun, dtype=np.float64)
+    o_dir = np.asarray(observer, dtype=np.float64)
+    n = subdivisions
+    bary = []
+    for i in range(n):
+        for j in range(n - i):
+            # Upright and inverted sub-triangles' centroids.
+            bary.append(((i + 1 / 3) / n, (j + 1 / 3) / n))
+            if i + j < n - 1:
+                bary.append(((i + 2 / 3) / n, (j + 2 / 3) / n))
+    bc = np.asarray(bary)
+    v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    extent = float(np.abs(tri).max())
+
+    def blocked(points: FloatArray, direction: FloatArray) -> NDArray[np.bool_]:
+        # Moller-Trumbore of every point's ray against every triangle.
+        p = np.cross(direction, e2)  # (T, 3)
+        det = np.einsum("ti,ti->t", e1, p)
+        ok = np.abs(det) > 1e-14
+        inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+        tvec = points[:, None, :] - v0[None, :, :]  # (P, T, 3)
+        u = np.einsum("pti,ti->pt", tvec, p) * inv
+        q = np.cross(tvec, e1[None, :, :])
+        v = np.einsum("pti,i->pt", q, direction) * inv
+        t = np.einsum("pti,ti->pt", q, e2) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9 * extent)
+        return np.asarray(hit.any(axis=1), dtype=bool)
+
+    out = np.zeros(tri.shape[0])
+    for f in range(tri.shape[0]):
+        if nrm[f] @ s_dir <= 0 or nrm[f] @ o_dir <= 0:
+            continue
+        pts = v0[f] + bc[:, :1] * e1[f] + bc[:, 1:] * e2[f] + 1e-7 * extent * nrm[f]
+        free = ~blocked(pts, s_dir) & ~blocked(pts, o_dir)
+        out[f] = free.mean()
+    return out

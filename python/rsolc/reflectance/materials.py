@@ -65,6 +65,11 @@ class MaterialTable:
     names: tuple[str, ...]
     materials: tuple[BeardMaxwell, ...]
     sources: tuple[str, ...]
+    #: Mesh material names mapped to this table's (``[aliases]``): CAD files name
+    #: their materials their own way ("Material", "Aluminum", "None").
+    aliases: tuple[tuple[str, str], ...] = ()
+    #: The material of faces that name none (STL, PLY, assimp's "DefaultMaterial").
+    default_material: str | None = None
 
     def parameters(self) -> NDArray[np.float64]:
         """All parameters, shape (M, 8), rows in ``names`` order."""
@@ -84,7 +89,10 @@ def load_material_table(path: str | Path) -> MaterialTable:
 
     Each ``[materials.NAME]`` table holds the eight parameters, or ``file =
     "x.json"``: a JSON file written by ``rsolc fit-brdf`` (relative to the
-    table), whose eight keys are used.
+    table), whose eight keys are used. An optional ``[aliases]`` table maps
+    the material names a mesh uses to the table's (``Aluminum =
+    "aluminum"``), and an optional top-level ``default_material`` names the
+    material of faces that name none.
 
     Parameters
     ----------
@@ -106,7 +114,40 @@ def load_material_table(path: str | Path) -> MaterialTable:
         names.append(name)
         materials.append(material)
         sources.append(source)
-    return MaterialTable(tuple(names), tuple(materials), tuple(sources))
+    aliases = _aliases(p, doc.get("aliases", {}), names)
+    default = doc.get("default_material")
+    if default is not None and default not in names:
+        raise InputError(
+            f"default_material {default!r} is not a material of this table "
+            f"(known: {', '.join(names)})",
+            path=p,
+            key="default_material",
+        )
+    extra = set(doc) - {"materials", "aliases", "default_material"}
+    if extra:
+        raise InputError(
+            f"unknown top-level keys {sorted(extra)}; expected materials, aliases, "
+            "default_material",
+            path=p,
+        )
+    return MaterialTable(tuple(names), tuple(materials), tuple(sources), aliases, default)
+
+
+def _aliases(p: Path, raw: Any, names: list[str]) -> tuple[tuple[str, str], ...]:
+    """``[aliases]``: mesh material name = table material name."""
+    if not isinstance(raw, dict):
+        raise InputError("expected a table of mesh name = material name", path=p, key="aliases")
+    out = []
+    for mesh_name, target in raw.items():
+        if not isinstance(target, str) or target not in names:
+            raise InputError(
+                f"maps to {target!r}, which is not a material of this table "
+                f"(known: {', '.join(names)})",
+                path=p,
+                key=f"aliases.{mesh_name}",
+            )
+        out.append((str(mesh_name), target))
+    return tuple(out)
 
 
 def _table_entry(p: Path, name: str, entry: Any) -> tuple[BeardMaxwell, str]:

@@ -33,6 +33,8 @@ class SatelliteModel:
     materials : MaterialTable
     dropped_faces : int
         Zero-area faces removed while loading.
+    corners : ndarray, shape (F, 3, 3), optional
+        Each facet's three vertices, m (where loaded from a file).
     """
 
     name: str
@@ -42,6 +44,8 @@ class SatelliteModel:
     material_index: NDArray[np.int32]
     materials: MaterialTable
     dropped_faces: int
+    #: (F, 3, 3): each triangle's vertices, m (ray casting: self_shadowing).
+    corners: NDArray[np.float64] | None = None
 
     @property
     def n_facets(self) -> int:
@@ -105,8 +109,12 @@ def load_satellite(
     _check_mesh_file(path, scale)
     if default_material is not None:
         table.index(default_material)
+    else:
+        default_material = table.default_material
     try:
-        raw = _core.load_mesh(str(path), list(table.names), scale, default_material or "")
+        raw = _core.load_mesh(
+            str(path), list(table.names), scale, default_material or "", dict(table.aliases)
+        )
     except (_core.MeshError, _core.InvalidArgument) as exc:
         # The engine's message starts with the path already.
         message = printable(str(exc).removeprefix(f"{path}: "))
@@ -120,6 +128,7 @@ def load_satellite(
         material_index=raw["material_index"],
         materials=table,
         dropped_faces=int(raw["dropped_faces"]),
+        corners=raw["corners"],
     )
 
 
