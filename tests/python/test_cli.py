@@ -114,3 +114,32 @@ def test_plot_effect_writes_the_figure_and_reports_delta_chi2(
     assert again.returncode == 2 and "--overwrite" in again.stderr
     bad = run("plot", "effect", "earthshine:albedo=3", "-o", str(tmp_path / "x.png"))
     assert bad.returncode == 2 and "albedo" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_an_effect_that_does_not_apply_is_refused_before_any_work(
+    tmp_path: Path,
+    job: JobInputs,  # noqa: F811 - the session fixture: its pass cache is reused
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setenv("RSOLC_CACHE_DIR", str(Path(job.passes).parent))
+    sheet = tmp_path / "sheet.obj"
+    sheet.write_text(
+        "v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nusemtl aluminum\nf 1 2 3\nf 1 3 4\n",
+        encoding="ascii",
+    )
+    out = tmp_path / "d.h5"
+    r = run(
+        "simulate",
+        "-n",
+        "4",
+        "-o",
+        str(out),
+        "--mesh",
+        str(sheet),
+        "--physics",
+        "self_shadowing",
+        "-q",
+    )
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and "needs a closed surface" in r.stderr
+    assert not out.exists() and not Path(f"{out}.parts").exists()

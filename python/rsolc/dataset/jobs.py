@@ -285,6 +285,10 @@ def simulate_dataset(
     if not out.parent.is_dir():
         raise InputError("output directory does not exist", path=out.parent)
     _check_size(cfg)
+    if cfg.effects:
+        from rsolc.physics.registry import check_applicable
+
+        check_applicable(cfg.effects, _load(inputs)["model"])
     note = say if say is not None else _note
     plan = RunPlan(out, parts_folder.parts_dir(out), shard_size)
     digest = inputs.digest()

@@ -94,6 +94,10 @@ class Effect:
         What the effect models (one paragraph; docs/physics.md has the equation).
     signature : str
         How the effect shows in the residuals of a fit without it (for diagnose).
+    applies : callable, optional
+        ``applies(model)`` raises an InputError when the effect cannot act on
+        this satellite model (self_shadowing on an open mesh); checked before
+        any work (:func:`check_applicable`).
     """
 
     name: str
@@ -102,6 +106,7 @@ class Effect:
     parameters: tuple[Parameter, ...] = ()
     doc: str = ""
     signature: str = ""
+    applies: Callable[[Any], None] | None = None
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
@@ -273,6 +278,15 @@ def parse_effects(text: str | None) -> tuple[EffectSetting, ...]:
                 values[key.strip()] = value.strip()
         out.append(get_effect(name).setting(draws, **values))  # type: ignore[arg-type]
     return check_unique(out)
+
+
+def check_applicable(settings: Sequence[EffectSetting], model: Any) -> None:
+    """Each effect's ``applies`` check on the satellite model (an InputError names
+    the first that cannot act on it)."""
+    for setting in settings:
+        effect = get_effect(setting.name)
+        if effect.applies is not None:
+            effect.applies(model)
 
 
 def check_unique(settings: Sequence[EffectSetting]) -> tuple[EffectSetting, ...]:

@@ -44,6 +44,22 @@ def open_edges(corners: NDArray[np.float64]) -> int:
     return int(np.count_nonzero(counts != 2))
 
 
+def check_closed(model: Any) -> None:
+    """InputError unless the model has triangles forming a closed surface."""
+    corners = getattr(model, "corners", None)
+    if corners is None:
+        raise InputError(
+            "effect self_shadowing needs the mesh's triangles (a model loaded from a mesh file)"
+        )
+    holes = open_edges(corners)
+    if holes:
+        raise InputError(
+            f"effect self_shadowing needs a closed surface: mesh {model.name!r} has "
+            f"{holes} edges not shared by two triangles (ray casting through the holes "
+            "would see inside)"
+        )
+
+
 class _Masks:
     """Visibility masks per mesh (keyed by its corners' bytes), computed once."""
 
@@ -122,6 +138,7 @@ SELF_SHADOWING = register(
         stage="reflectance",
         hook=_hook,
         parameters=(),
+        applies=check_closed,
         doc=(
             "Facets shadowed from the Sun or hidden from the observer by other parts of a "
             "non-convex mesh: precomputed Embree visibility masks over a cube-map grid of "
