@@ -36,6 +36,7 @@ def icosphere(level: int) -> tuple[np.ndarray, np.ndarray]:
     f += [[3, 8, 9], [4, 9, 5], [2, 4, 11], [6, 2, 10], [8, 6, 7], [9, 8, 1]]
     verts = [np.array(p, dtype=float) / np.linalg.norm(p) for p in v]
     faces = f
+
     def mid(a: int, b: int, cache: dict[tuple[int, int], int]) -> int:
         key = (min(a, b), max(a, b))
         if key not in cache:
