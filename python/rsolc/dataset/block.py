@@ -50,6 +50,26 @@ def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
     return out
 
 
+def pass_geometry(
+    times_s: F64, sun: F64, observer: F64, position_km: F64, geo: dict[str, F64]
+) -> Geometry:
+    """The pipeline's Geometry from catalogue-style fields of C curves: unit vectors
+    (C, T, 3), the geocentric position in km (C, T, 3) and the series of
+    GEOMETRY_SERIES plus ``sun_distance_km`` (C, T) each."""
+    return Geometry(
+        times_s=times_s,
+        sun=sun,
+        observer=observer,
+        range_m=geo["range_km"] * 1e3,
+        zenith_rad=np.radians(90.0 - geo["elevation_deg"]),
+        angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
+        illumination=np.clip(geo["illumination"], 0.0, 1.0),
+        sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
+        position_m=position_km * 1e3,
+        sun_distance_m=geo["sun_distance_km"] * 1e3,
+    )
+
+
 def count_magnitude_peaks(magnitude: F64, prominence_mag: float = 0.5) -> int:
     """Brightness peaks (minima of the magnitude) standing out by at least
     ``prominence_mag`` magnitudes: Fig. 13b's "number of peaks"."""
@@ -101,18 +121,7 @@ def simulate_block(
         sun[c], obs[c], pos[c] = w["sun"], w["observer"], w["position_km"]
         for k in geo:
             geo[k][c] = w[k]
-    geometry = Geometry(
-        times_s=times,
-        sun=sun,
-        observer=obs,
-        range_m=geo["range_km"] * 1e3,
-        zenith_rad=np.radians(90.0 - geo["elevation_deg"]),
-        angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
-        illumination=np.clip(geo["illumination"], 0.0, 1.0),
-        sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
-        position_m=pos * 1e3,
-        sun_distance_m=geo["sun_distance_km"] * 1e3,
-    )
+    geometry = pass_geometry(times, sun, obs, pos, geo)
     attitudes = [FixedAxisAttitude(d.maneuver, d.axis, d.initial) for d in draws]
     lc, drawn = _run_pipeline(cfg, model, telescope, site, geometry, attitudes, first, threads)
     out: dict[str, Any] = {
