@@ -1,4 +1,4 @@
-"""Fitting reflectance models: ``rsolc fit-brdf``."""
+"""Fitting: ``rsolc fit-brdf`` (reflectance models) and ``rsolc fit-curve`` (attitude)."""
 
 from __future__ import annotations
 
@@ -12,14 +12,20 @@ import click
 from rsolc_cli.options import (
     MAX_COUNT,
     json_option,
+    materials_option,
+    mesh_option,
     overwrite_option,
+    physics_option,
     quiet_option,
     seed_option,
+    site_option,
     swarm_options,
+    telescope_option,
 )
 
 if TYPE_CHECKING:
     from rsolc.fit.brdf import FitBounds, FitResult, FitSettings
+    from rsolc.physics import EffectSetting
     from rsolc.reflectance.measurements import BrdfMeasurements
 
 
@@ -267,3 +273,106 @@ def _echo_fit(best: FitResult) -> None:
     click.echo(f"  RMSE after Powell   {best.rmse_powell:>10.4g} sr^-1")
     click.echo(f"  log-space RMSE      {m['rmse_log']:>10.4g}")
     click.echo(f"  median rel. error   {m['median_relative_error']:>10.4g}")
+
+
+@click.command("fit-curve")
+@click.argument("recording", type=click.Path(dir_okay=False))
+@click.option(
+    "--maneuver",
+    type=click.Choice(["auto", "tumbling", "stabilizing", "accelerating", "inactive"]),
+    default="auto",
+    show_default=True,
+    help="The class to fit; auto fits every class and ranks them by BIC.",
+)
+@physics_option
+@click.option("--tle", type=click.Path(dir_okay=False), default=None, help="TLE file (plain CSV).")
+@click.option("--norad", type=click.IntRange(1, 999_999_999), default=None, help="Object in --tle.")
+@site_option(help="Site profile (default: the recording's).")
+@telescope_option(help="Telescope profile (default: the recording's, else the shipped one).")
+@mesh_option(help="Mesh (default: the recording's, else the shipped CubeSat).")
+@materials_option(help="Material table (default: the recording's, else Table 2).")
+@click.option(
+    "--swarms", default=3, show_default=True, type=click.IntRange(1, 50), help="Independent swarms."
+)
+@click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))
+@click.option("--iterations", default=60, show_default=True, type=click.IntRange(1, 100_000))
+@seed_option()
+@click.option(
+    "--json",
+    "json_out",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the result as JSON.",
+)
+@overwrite_option()
+def fit_curve_cmd(
+    recording: str,
+    maneuver: str,
+    effects: tuple[EffectSetting, ...],
+    tle: str | None,
+    norad: int | None,
+    site: str | None,
+    telescope: str | None,
+    mesh: str | None,
+    materials: str | None,
+    swarms: int,
+    particles: int,
+    iterations: int,
+    seed: int,
+    json_out: str | None,
+    overwrite: bool,
+) -> None:
+    """Fit the simulation to one recorded light curve: attitude inversion.
+
+    RECORDING is an ECSV written by rsolc (its metadata names the TLE, site,
+    telescope, mesh and materials; the attitude it carries is never used) or a
+    CSV with ISO-8601 UTC times plus --tle and --site. The model is the
+    pipeline's expected counts with the engine's noise model; the search a
+    particle swarm then PRAXIS, several swarms (docs/physics.md §20).
+
+    \b
+    Example:
+      rsolc fit-curve curve.ecsv --maneuver tumbling --json fit.json
+      rsolc fit-curve track.csv --tle sat.tle --site site.toml --maneuver auto
+    """
+    if json_out is not None:
+        from rsolc.fileio import check_output
+
+        check_output(json_out, overwrite=overwrite, inputs=(recording,))
+    from rsolc.dataset.recording import read_recording
+    from rsolc.fileio import atomic_output
+    from rsolc.fit.curve import FORMS, fit_curve, problem_from_recording
+    from rsolc.fit.swarm import SwarmSettings
+
+    rec = read_recording(recording)
+    problem = problem_from_recording(
+        rec,
+        tle=tle,
+        norad=norad,
+        site=site,
+        telescope=telescope,
+        mesh=mesh,
+        materials=materials,
+        effects=effects,
+        warn=lambda text: click.echo(f"rsolc: warning: {text}", err=True),
+    )
+    classes = list(FORMS) if maneuver == "auto" else [maneuver]
+    result = fit_curve(
+        problem,
+        classes,
+        seed=seed,
+        swarms=swarms,
+        swarm=SwarmSettings(particles=particles, iterations=iterations),
+    )
+    m = result["maneuver"]
+    click.echo(
+        f"{result['class']} ({m['kind']}): omega0 = {m['omega0_deg_s']:.3f} deg/s, "
+        f"gain {result['gain']:.3f}, chi2/dof {result['chi2_dof']:.3f} over "
+        f"{result['n_samples']} samples, {len(result['alternatives'])} alternatives "
+        f"within delta-BIC 2 ({result['elapsed_s']:.1f} s)"
+    )
+    if json_out is not None:
+        text = _finite_json(result, recording)
+        with atomic_output(json_out) as tmp:
+            tmp.write_text(text + "\n", encoding="utf-8")
+        click.echo(f"wrote {json_out}")

@@ -51,6 +51,38 @@ void bind_optimize(py::module_& m) {
       py::arg("measured"), py::arg("weights") = py::none(), py::arg("log_space") = false,
       py::arg("xtol_rel") = 1e-8, py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000,
       py::arg("log_scale") = std::vector<bool>{}, py::arg("seed") = 0);
+
+  m.def(
+      "refine_praxis",
+      [](const py::function& f, const py::object& x0, const py::object& lower,
+         const py::object& upper, double xtol_rel, double ftol_rel, int max_evaluations,
+         unsigned long seed) {
+        auto a = array_arg<double>(x0, "x0", {-1}, "(D,)");
+        const py::ssize_t d = a.shape(0);
+        auto lo = array_arg<double>(lower, "lower", {d}, "(D,) like x0");
+        auto hi = array_arg<double>(upper, "upper", {d}, "(D,) like x0");
+        rsolc::RefineOptions opts;
+        opts.xtol_rel = xtol_rel;
+        opts.ftol_rel = ftol_rel;
+        opts.max_evaluations = max_evaluations;
+        opts.seed = seed;
+        // The objective is Python: called with the GIL held (no release here).
+        auto objective = [&](const double* x) {
+          py::array_t<double> arg(d, x);
+          return f(arg).cast<double>();
+        };
+        const rsolc::RefineResult r =
+            rsolc::refine_praxis(objective, {a.data(), a.data() + d}, {lo.data(), lo.data() + d},
+                                 {hi.data(), hi.data() + d}, opts);
+        py::dict out;
+        out["x"] = py::array_t<double>(static_cast<py::ssize_t>(r.x.size()), r.x.data());
+        out["value"] = r.value;
+        out["evaluations"] = r.evaluations;
+        out["status"] = r.status;
+        return out;
+      },
+      py::arg("f"), py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("xtol_rel") = 1e-8,
+      py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000, py::arg("seed") = 0);
 }
 
 }  // namespace rsolc_py

@@ -1,5 +1,6 @@
 """Type stubs for rsolc's private native engine (built from python/bindings)."""
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -110,6 +111,16 @@ def refine_beard_maxwell(
     ftol_rel: float = 1e-12,
     max_evaluations: int = 20000,
     log_scale: list[bool] = ...,
+    seed: int = 0,
+) -> dict[str, Any]: ...
+def refine_praxis(
+    f: Callable[[F64], float],
+    x0: F64,
+    lower: F64,
+    upper: F64,
+    xtol_rel: float = 1e-8,
+    ftol_rel: float = 1e-12,
+    max_evaluations: int = 20000,
     seed: int = 0,
 ) -> dict[str, Any]: ...
 

@@ -249,6 +249,39 @@ def expected_signal(
     return Signal(**{k: chain[k].reshape(shape) for k in _CHAIN_FIELDS})
 
 
+def expected_curves(
+    model: SatelliteModel,
+    telescope: Telescope,
+    site: Site,
+    geometry: Geometry,
+    attitudes: Sequence[AttitudeModel],
+    *,
+    effects: Sequence[EffectSetting] = (),
+    threads: int = 0,
+) -> tuple[Geometry, BodyDirections, Reflection, Signal]:
+    """Every stage but the noise draw: the expected signal and its variance
+    (what a fit compares a recording with). Returns the (effect-modified)
+    geometry, the body directions, the reflection and the signal; the signal
+    is checked finite."""
+    hooks = _resolve(effects)
+    ctx = StageContext(model, telescope, site, geometry, threads=threads)
+    geometry = _apply(hooks["geometry"], geometry, ctx)
+    ctx = replace(ctx, geometry=geometry, attitudes=tuple(attitudes))
+    body = _apply(hooks["attitude"], to_body_frame(geometry, attitudes), ctx)
+    ctx = replace(ctx, body=body)
+    reflection = _apply(
+        hooks["reflectance"], Reflection(*model.reflect(body.sun, body.observer, threads)), ctx
+    )
+    signal = _apply(
+        hooks["radiometry"], expected_signal(reflection, geometry, telescope, site, threads), ctx
+    )
+    # Noise effects change mu and sigma^2 before the draw; the stored variance
+    # is then the variance the counts were drawn with (redraw_noise reuses it).
+    signal = _apply(hooks["noise"], signal, ctx)
+    check_finite_signal(reflection, signal, telescope, site, effects)
+    return geometry, body, reflection, signal
+
+
 def simulate_curves(
     model: SatelliteModel,
     telescope: Telescope,
@@ -282,22 +315,9 @@ def simulate_curves(
     -------
     LightCurves
     """
-    hooks = _resolve(effects)
-    ctx = StageContext(model, telescope, site, geometry, threads=threads)
-    geometry = _apply(hooks["geometry"], geometry, ctx)
-    ctx = replace(ctx, geometry=geometry, attitudes=tuple(attitudes))
-    body = _apply(hooks["attitude"], to_body_frame(geometry, attitudes), ctx)
-    ctx = replace(ctx, body=body)
-    reflection = _apply(
-        hooks["reflectance"], Reflection(*model.reflect(body.sun, body.observer, threads)), ctx
+    geometry, body, reflection, signal = expected_curves(
+        model, telescope, site, geometry, attitudes, effects=effects, threads=threads
     )
-    signal = _apply(
-        hooks["radiometry"], expected_signal(reflection, geometry, telescope, site, threads), ctx
-    )
-    # Noise effects change mu and sigma^2 before the draw; the stored variance
-    # is then the variance the counts were drawn with (redraw_noise reuses it).
-    signal = _apply(hooks["noise"], signal, ctx)
-    check_finite_signal(reflection, signal, telescope, site, effects)
     signal_e, counts = digital_counts(
         signal.mean,
         signal.variance,

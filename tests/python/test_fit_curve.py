@@ -1,0 +1,164 @@
+"""fit-curve (rsolc.fit.curve): the model of a recording, its likelihood, the search
+and the command's refusals. The accuracy targets are measured by
+``rsolc bench fit-curve`` (not yet written), not here."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rsolc.attitude.maneuvers import Maneuver
+from rsolc.dataset.recording import read_recording
+from rsolc.errors import InputError
+from rsolc.fit.curve import (
+    FORMS,
+    CurveData,
+    CurveProblem,
+    _costs,
+    axis_vector,
+    fit_form,
+    neg2_log_likelihood,
+    problem_from_recording,
+    profiled_gain,
+    rotation_matrix,
+)
+from rsolc.fit.swarm import SwarmSettings
+from rsolc.paths import data_path
+
+from .test_cli import run
+
+SAMPLE = "samples/sample_3.ecsv"  # tumbling, peak SNR 16
+
+
+def _truth(rec: object) -> tuple[Maneuver, np.ndarray, np.ndarray]:
+    m = rec.meta["maneuver"]  # type: ignore[attr-defined]
+    keys = ("omega0_deg_s", "half_life_s", "period_s", "alpha_deg_s2", "duration_s")
+    man = Maneuver(m["kind"], **{k: m[k] for k in keys})
+    meta = rec.meta  # type: ignore[attr-defined]
+    return man, np.array(meta["axis"]), np.array(meta["initial_orientation"])
+
+
+@pytest.fixture(scope="module")
+def sample() -> tuple[object, CurveProblem]:
+    rec = read_recording(data_path(SAMPLE))
+    return rec, problem_from_recording(rec)
+
+
+def test_the_model_at_the_truth_is_the_recordings_expected_signal(
+    sample: tuple[object, CurveProblem],
+) -> None:
+    rec, problem = sample
+    man, axis, r0 = _truth(rec)
+    mu, var = problem.expected([man], axis[None], r0[None])
+    # The geometry is recomputed from the metadata's TLE and site at the
+    # recording's own times (not the catalogue's 1 Hz interpolation): 1e-3.
+    e = rec.series["electrons"] * problem.dn_per_electron  # type: ignore[attr-defined]
+    np.testing.assert_allclose(mu[0], e, rtol=1e-3, atol=0.5)
+    v = rec.series["variance"] * problem.dn_per_electron**2 + 1 / 12  # type: ignore[attr-defined]
+    np.testing.assert_allclose(var[0], v, rtol=2e-3)
+    # The counts scatter about it as the noise model says: chi2/N ~ 1.
+    _, chi2 = neg2_log_likelihood(problem.data.counts[None], mu, var, np.array([1.0]))
+    assert 0.8 < float(chi2[0]) / mu.shape[1] < 1.2
+
+
+def test_the_likelihood_peaks_at_the_truth(sample: tuple[object, CurveProblem]) -> None:
+    rec, problem = sample
+    man, axis, r0 = _truth(rec)
+    form = FORMS["tumbling"][0]
+    cos_t = float(axis[2])
+    phi = math.atan2(axis[1], axis[0])
+    # R0 as a rotation vector (from its matrix).
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(r0) - 1) / 2)))
+    w = np.array([r0[2, 1] - r0[1, 2], r0[0, 2] - r0[2, 0], r0[1, 0] - r0[0, 1]])
+    rotvec = w / (2 * math.sin(angle)) * angle
+    np.testing.assert_allclose(rotation_matrix(rotvec), r0, atol=1e-9)
+    np.testing.assert_allclose(axis_vector(cos_t, phi), axis, atol=1e-12)
+    u = np.array([*rotvec, cos_t, phi, man.omega0_deg_s])
+    worse = [u.copy() for _ in range(3)]
+    worse[0][5] *= 1.05  # 5 % faster
+    worse[1][4] += 0.1  # the axis 0.1 rad round
+    worse[2][:3] += 0.1  # another start
+    costs = _costs(problem, form, np.array([u, *worse]), None)
+    assert np.all(costs[1:] > costs[0] + 25)
+
+
+def test_profiled_gain_recovers_a_scale() -> None:
+    rng = np.random.default_rng(1)
+    mu = rng.uniform(10, 100, size=(1, 500))
+    var = mu + 4.0
+    counts = 1.2 * mu + rng.normal(size=mu.shape) * np.sqrt(var) * 0.01
+    assert float(profiled_gain(counts, mu, var)[0]) == pytest.approx(1.2, rel=1e-3)
+
+
+def test_a_short_fit_finds_a_tumbling_rate_and_reports_its_terms(
+    sample: tuple[object, CurveProblem],
+) -> None:
+    _, problem = sample
+    result = fit_form(
+        problem,
+        FORMS["tumbling"][0],
+        seed=2,
+        swarms=1,
+        swarm=SwarmSettings(particles=30, iterations=20),
+    )
+    assert result.n_samples == 1200 and result.n_parameters == 7
+    assert math.isfinite(result.bic) and result.chi2_dof > 0
+    assert result.bic == pytest.approx(7 * math.log(1200) + result.neg2_log_l)
+    # Refinement never ends worse than the swarm's best it started from.
+    assert result.optima[0][0] <= result.neg2_log_l + 1e-9
+
+
+def test_fewer_than_50_valid_samples_are_refused(sample: tuple[object, CurveProblem]) -> None:
+    _, problem = sample
+    counts = np.full(problem.data.counts.shape, np.nan)
+    counts[:49] = 100.0
+    with pytest.raises(InputError, match="49 valid samples; a fit needs 50"):
+        CurveProblem(
+            problem.model,
+            problem.telescope,
+            problem.site,
+            problem.geometry,
+            CurveData(problem.data.time_s, counts),
+        )
+
+
+def test_fit_curve_command_refuses_a_plain_csv_without_tle(tmp_path: Path) -> None:
+    csv = tmp_path / "track.csv"
+    rows = ["time,counts"] + [
+        f"2021-05-29T10:00:{i // 10:02d}.{i % 10}00Z,{100 + i}" for i in range(600)
+    ]
+    csv.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    r = run("fit-curve", str(csv), "--maneuver", "tumbling")
+    assert r.returncode == 2
+    assert "no TLE: pass --tle, or use an ECSV written by rsolc" in r.stderr
+    assert "a site: pass --site" in r.stderr and r.stderr.count("\n") == 1
+
+
+def test_fit_curve_command_writes_its_json(tmp_path: Path) -> None:
+    out = tmp_path / "fit.json"
+    r = run(
+        "fit-curve",
+        str(data_path(SAMPLE)),
+        "--maneuver",
+        "tumbling",
+        "--swarms",
+        "1",
+        "--particles",
+        "20",
+        "--iterations",
+        "5",
+        "--json",
+        str(out),
+    )
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(out.read_text())
+    for key in ("class", "maneuver", "axis", "initial_orientation", "gain", "chi2_dof"):
+        assert key in doc
+    for key in ("n_samples", "bic", "alternatives", "effects", "elapsed_s"):
+        assert key in doc
+    assert doc["class"] == "tumbling" and doc["n_samples"] == 1200
+    assert set(doc["bic"]) == {"tumbling"}
