@@ -16,12 +16,13 @@ COMMANDS = [
     "export-curve",
     "export-model",
     "fit-brdf",
+    "fit-curve",
     "mesh-info",
     "plot",
     "simulate",
     "train",
 ]
-PLOT_COMMANDS = ["brdf", "curve", "dataset"]
+PLOT_COMMANDS = ["brdf", "curve", "dataset", "effect"]
 
 PROBE = """
 import json, sys
