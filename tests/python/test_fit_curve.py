@@ -162,3 +162,32 @@ def test_fit_curve_command_writes_its_json(tmp_path: Path) -> None:
         assert key in doc
     assert doc["class"] == "tumbling" and doc["n_samples"] == 1200
     assert set(doc["bic"]) == {"tumbling"}
+
+
+def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
+    sample: tuple[object, CurveProblem],
+) -> None:
+    from rsolc.fit.curve import FitResult, curvature_uncertainties
+
+    rec, problem = sample
+    man, axis, r0 = _truth(rec)
+    angle = math.acos(max(-1.0, min(1.0, (np.trace(r0) - 1) / 2)))
+    w = np.array([r0[2, 1] - r0[1, 2], r0[0, 2] - r0[2, 0], r0[1, 0] - r0[0, 1]])
+    x = np.array(
+        [
+            *(w / (2 * math.sin(angle)) * angle),
+            float(axis[2]),
+            math.atan2(axis[1], axis[0]),
+            man.omega0_deg_s,
+            0.0,
+        ]
+    )
+    form = FORMS["tumbling"][0]
+    result = FitResult(form, x, 0.0, 0.0, 1200, x.size, 0)
+    sigma = curvature_uncertainties(problem, result)
+    assert set(sigma) == {"r0_x", "r0_y", "r0_z", "axis_cos_theta", "axis_phi"} | {
+        "omega0_deg_s",
+        "gain",
+    }
+    assert 0 < sigma["omega0_deg_s"] < 0.05 * man.omega0_deg_s
+    assert 0 < sigma["gain"] < 0.05

@@ -345,6 +345,63 @@ def _model_at(problem: CurveProblem, form: Form, u: F64) -> tuple[F64, F64]:
     )
 
 
+def curvature_uncertainties(problem: CurveProblem, result: FitResult) -> dict[str, float]:
+    """1σ of each search parameter from the curvature of −2 ln L at the optimum:
+    covariance = 2 H⁻¹, H by central differences (all stencil points in one
+    batched evaluation). NaN where the curvature is not positive definite (a
+    degenerate direction, e.g. the axis of a body spinning about it)."""
+    form = result.form
+    x = result.x
+    d = x.size
+    lo, hi = _box(form)
+    span = np.concatenate([hi - lo, [2.0 * math.log10(GAIN_SPAN)]])
+    h = 1e-3 * span
+    points = [x]
+    for i in range(d):
+        for sign in (1.0, -1.0):
+            e = x.copy()
+            e[i] += sign * h[i]
+            points.append(e)
+    pairs = [(i, j) for i in range(d) for j in range(i + 1, d)]
+    for i, j in pairs:
+        for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            e = x.copy()
+            e[i] += si * h[i]
+            e[j] += sj * h[j]
+            points.append(e)
+    pts = np.array(points)
+    f = _costs(problem, form, pts[:, :-1], 10.0 ** pts[:, -1])
+    f0 = f[0]
+    hess = np.empty((d, d))
+    for i in range(d):
+        hess[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2.0 * f0) / h[i] ** 2
+    base = 1 + 2 * d
+    for k, (i, j) in enumerate(pairs):
+        pp, pm, mp, mm = f[base + 4 * k : base + 4 * k + 4]
+        hess[i, j] = hess[j, i] = (pp - pm - mp + mm) / (4.0 * h[i] * h[j])
+    names = [*ATTITUDE_NAMES, *form.names, "log10_gain"]
+    try:
+        cov = 2.0 * np.linalg.inv(hess)
+        sigma = np.sqrt(np.where(np.diag(cov) > 0, np.diag(cov), np.nan))
+        if (
+            not np.all(np.isfinite(np.linalg.eigvalsh(hess)))
+            or np.min(np.linalg.eigvalsh(hess)) <= 0
+        ):
+            sigma = np.where(np.diag(hess) > 0, sigma, np.nan)
+    except np.linalg.LinAlgError:
+        sigma = np.full(d, np.nan)
+    out = {}
+    for name, value, s_i, lg in zip(
+        names, x, sigma, (False,) * 5 + form.log + (True,), strict=True
+    ):
+        if lg:  # searched in log10: the parameter's own 1 sigma
+            key = name.removeprefix("log10_")
+            out[key] = float(10.0**value * math.log(10.0) * s_i)
+        else:
+            out[name] = float(s_i)
+    return out
+
+
 def describe(result: FitResult, duration_s: float) -> dict[str, Any]:
     """The fit as JSON-ready values (the keys of docs/formats.md, "fit-curve JSON")."""
     form = result.form
@@ -395,6 +452,10 @@ def fit_curve(
     duration = float(problem.data.time_s[-1] - problem.data.time_s[0])
     best = results[0]
     out = describe(best, max(duration, 1.0))
+    out["uncertainties"] = {
+        k: (v if math.isfinite(v) else None)
+        for k, v in curvature_uncertainties(problem, best).items()
+    }
     per_class: dict[str, float] = {}
     for r in results:
         label = KIND_CLASS[r.form.kind]
