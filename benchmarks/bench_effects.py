@@ -24,6 +24,9 @@ from timing import best_time, machine
 
 #: Settings that are not a no-op (time_offset's default is 0 s).
 SETTINGS = {"time_offset": {"offset_s": 0.1}}
+#: Effects whose first call does one-off work (kept for the life of the
+#: process): warmed up before timing, reported apart.
+ONE_OFF = {"self_shadowing": "visibility masks"}
 
 
 def main() -> None:

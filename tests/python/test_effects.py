@@ -372,7 +372,7 @@ def _earthshine_geometry(seed: int, n: int) -> tuple[object, np.ndarray, np.ndar
         o = nadir[i] + 0.5 * rng.normal(size=3)
         obs[i] = o / np.linalg.norm(o)
     geometry = Geometry(
-        times_s=np.arange(n) * 2.0,  # >= 1 s apart: the blocks at every sample
+        times_s=np.arange(n) * 10.0,  # >= STEP_S apart: the blocks at every sample
         sun=sun[None],
         observer=obs[None],
         range_m=np.full((1, n), 1.0e6),

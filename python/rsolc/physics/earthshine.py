@@ -21,9 +21,9 @@ the direction of that vector with its length as irradiance. A Lambertian
 facet that sees a whole block gets exactly the block's irradiance; the
 approximation is the BRDF's variation within a block and blocks cut by a
 facet's horizon. The blocks depend only on the orbit geometry, so they are
-computed once per geometry at ≤ 1 s steps, interpolated to the samples and
+computed once per geometry at ≤ 5 s steps, interpolated to the samples and
 kept for the next call with the same geometry (a fit's swarm); the albedo
-only scales them.
+only scales them. Blocks a curve never sees lit are skipped.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,8 +48,9 @@ N_RINGS = 8
 N_SECTORS = 16
 #: Sub-grid per block, each way.
 SUB = 3
-#: Largest time step at which the blocks are computed (interpolated between), s.
-STEP_S = 1.0
+#: Largest time step at which the blocks are computed (interpolated between), s:
+#: the Earth seen from LEO turns by ~0.3 deg in 5 s, far below a block's size.
+STEP_S = 5.0
 
 
 def _perpendicular(nadir: F64, sun: F64) -> tuple[F64, F64]:
@@ -146,8 +148,36 @@ def _coarse_indices(times_s: F64) -> F64:
     return np.linspace(0.0, n - 1.0, min(steps + 1, n))
 
 
-def _blocks_for(geometry: Any) -> tuple[F64, F64]:
-    """(C, T, K, 3) directions and (C, T, K) irradiance at every sample (albedo 1)."""
+@dataclass(frozen=True)
+class _Coarse:
+    """The blocks at the coarse instants, (C, A, K, 3) and (C, A, K), and how every
+    sample interpolates between them."""
+
+    directions: F64
+    irradiance: F64
+    left: NDArray[np.int64]  # (T,) coarse instant before each sample
+    weight: F64  # (T,) weight of the next one
+
+    def curve(self, c: int) -> tuple[F64, F64, NDArray[np.int64]]:
+        """Curve c's blocks at every sample, only those that are ever lit:
+        directions (T, K', 3), irradiance (T, K') and the blocks kept (K',)."""
+        e = self.irradiance[c]
+        active = np.flatnonzero(e.max(axis=0) > 0.0)
+        d = self.directions[c][:, active]
+        e = e[:, active]
+        j, w = self.left, self.weight[:, None]
+        if e.shape[0] == 1:
+            return np.repeat(d, w.shape[0], axis=0), np.repeat(e, w.shape[0], axis=0), active
+        irr = e[j] * (1 - w) + e[j + 1] * w
+        # Interpolate the irradiance vectors (direction x length), then split again.
+        vec = d[j] * (e[j] * (1 - w))[..., None] + d[j + 1] * (e[j + 1] * w)[..., None]
+        norm = np.linalg.norm(vec, axis=-1, keepdims=True)
+        directions = np.where(norm > 0, vec / np.maximum(norm, 1e-300), d[j])
+        return directions, irr, active
+
+
+def _blocks_for(geometry: Any) -> _Coarse:
+    """The blocks of every curve at the coarse instants (albedo 1)."""
     n_c, n_t = geometry.shape
     at = _coarse_indices(geometry.times_s)
     lo = np.minimum(np.floor(at).astype(np.int64), n_t - 1)
@@ -160,22 +190,13 @@ def _blocks_for(geometry: Any) -> tuple[F64, F64]:
     s /= np.linalg.norm(s, axis=-1, keepdims=True)
     k = N_RINGS * N_SECTORS
     d_c, e_c = earth_blocks(p.reshape(-1, 3), s.reshape(-1, 3))
-    d_c = d_c.reshape(n_c, at.size, k, 3)
-    e_c = e_c.reshape(n_c, at.size, k)
-    if at.size == 1:
-        return np.repeat(d_c, n_t, axis=1), np.repeat(e_c, n_t, axis=1)
-    # Back to every sample: linear in the fractional index.
     idx = np.arange(n_t, dtype=np.float64)
-    j = np.clip(np.searchsorted(at, idx, side="right") - 1, 0, at.size - 2)
-    w = ((idx - at[j]) / (at[j + 1] - at[j]))[None, :, None]
-    irr = e_c[:, j] * (1 - w) + e_c[:, j + 1] * w
-    vec = (
-        d_c[:, j] * (e_c[:, j] * (1 - w))[..., None]
-        + d_c[:, j + 1] * (e_c[:, j + 1] * w)[..., None]
-    )
-    norm = np.linalg.norm(vec, axis=-1, keepdims=True)
-    directions = np.where(norm > 0, vec / np.maximum(norm, 1e-300), d_c[:, j])
-    return directions, irr
+    if at.size == 1:
+        left, weight = np.zeros(n_t, dtype=np.int64), np.zeros(n_t)
+    else:
+        left = np.clip(np.searchsorted(at, idx, side="right") - 1, 0, at.size - 2)
+        weight = (idx - at[left]) / (at[left + 1] - at[left])
+    return _Coarse(d_c.reshape(n_c, at.size, k, 3), e_c.reshape(n_c, at.size, k), left, weight)
 
 
 class _LastBlocks:
@@ -185,9 +206,9 @@ class _LastBlocks:
         self._lock = threading.Lock()
         self._key: tuple[int, ...] | None = None
         self._keep: tuple[Any, ...] = ()
-        self._value: tuple[F64, F64] | None = None
+        self._value: _Coarse | None = None
 
-    def get(self, geometry: Any) -> tuple[F64, F64]:
+    def get(self, geometry: Any) -> _Coarse:
         arrays = (geometry.position_m, geometry.sun, geometry.times_s)
         key = tuple(id(a) for a in arrays)
         with self._lock:
@@ -217,18 +238,25 @@ def _hook(reflection: object, ctx: object) -> object:
     n_c, n_t = geometry.shape
     if albedo == 0.0:
         return dataclasses.replace(reflection, secondary_intensity=np.zeros((n_c, n_t)))
-    directions, irr = _LAST.get(geometry)
-    k = directions.shape[2]
-    times = np.repeat(geometry.times_s, k)
-    extra = np.empty((n_c, n_t))
+    coarse = _LAST.get(geometry)
+    body = ctx.body
+    extra = np.zeros((n_c, n_t))
     for c, att in enumerate(ctx.attitudes):
-        d_body, o_body = att.to_body(
-            times,
-            np.ascontiguousarray(directions[c].reshape(-1, 3)),
-            np.ascontiguousarray(np.repeat(geometry.observer[c], k, axis=0)),
+        directions, irr, active = coarse.curve(c)
+        k = active.size
+        if k == 0:
+            continue  # the satellite sees no lit Earth in this curve
+        flat = np.ascontiguousarray(directions.reshape(-1, 3))
+        d_body, _ = att.to_body(np.repeat(geometry.times_s, k), flat, flat)
+        # The observer's mesh-frame direction is the attitude stage's own.
+        observer = (
+            body.observer[c]
+            if body is not None
+            else att.to_body(geometry.times_s, geometry.observer[c], geometry.observer[c])[0]
         )
-        intensity, _, _ = ctx.model.reflect(d_body, o_body, ctx.threads)
-        extra[c] = np.sum(intensity.reshape(n_t, k) * irr[c], axis=1)
+        o_body = np.ascontiguousarray(np.repeat(observer, k, axis=0))
+        intensity, _, _ = ctx.model.reflect(np.ascontiguousarray(d_body), o_body, ctx.threads)
+        extra[c] = np.sum(intensity.reshape(n_t, k) * irr, axis=1)
     previous = reflection.secondary_intensity
     total = albedo * extra if previous is None else previous + albedo * extra
     return dataclasses.replace(reflection, secondary_intensity=total)
