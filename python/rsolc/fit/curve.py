@@ -155,11 +155,36 @@ class CurveProblem:
     data: CurveData
     effects: tuple[EffectSetting, ...] = ()
     threads: int = 0
+    #: Fewest valid samples accepted (the swarm's coarse copy takes any).
+    min_samples: int = MIN_SAMPLES
 
     def __post_init__(self) -> None:
         n = int(np.count_nonzero(self.data.valid))
-        if n < MIN_SAMPLES:
+        if n < self.min_samples:
             raise InputError(f"the recording has {n} valid samples; a fit needs {MIN_SAMPLES}")
+
+    def subsampled(self, stride: int) -> CurveProblem:
+        """The same problem on every ``stride``-th sample (the swarm's coarse stage)."""
+        if stride <= 1:
+            return self
+        g = self.geometry
+        cut = {
+            f: (v[:, ::stride] if isinstance(v, np.ndarray) and f != "times_s" else v)
+            for f in Geometry.__dataclass_fields__
+            for v in [getattr(g, f)]
+        }
+        cut["times_s"] = g.times_s[::stride]
+        data = CurveData(self.data.time_s[::stride], self.data.counts[::stride])
+        return CurveProblem(
+            self.model,
+            self.telescope,
+            self.site,
+            Geometry(**cut),
+            data,
+            self.effects,
+            self.threads,
+            min_samples=1,
+        )
 
     @property
     def dn_per_electron(self) -> float:
@@ -268,6 +293,126 @@ def _costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64
     return np.asarray(np.where(np.isfinite(neg2), neg2, np.inf))
 
 
+def rate_candidates(data: CurveData, n_peaks: int = 3) -> list[float]:
+    """Spin rates (deg/s) a periodogram of the counts suggests: the strongest
+    Lomb–Scargle peaks f (gaps skipped) as ω0 = 360 f / k for k = 1, 2, 4 (a
+    body with two- or four-fold symmetry repeats its curve 2 or 4 times a turn)."""
+    from astropy.timeseries import LombScargle  # type: ignore[import-untyped, unused-ignore]
+
+    ok = data.valid
+    t, c = data.time_s[ok], data.counts[ok]
+    span = float(t[-1] - t[0])
+    if span <= 0 or np.ptp(c) == 0:
+        return []
+    dt = float(np.median(np.diff(t)))
+    freq = np.linspace(1.0 / span, 0.5 / dt, 4000)
+    power = LombScargle(t, c).power(freq)
+    peaks = np.flatnonzero((power[1:-1] > power[:-2]) & (power[1:-1] > power[2:])) + 1
+    top = peaks[np.argsort(power[peaks])[::-1][:n_peaks]]
+    return [float(360.0 * freq[i] / k) for i in top for k in (1, 2, 4)]
+
+
+def _initial_positions(
+    form: Form, lo: F64, hi: F64, particles: int, rates: Sequence[float], rng: Any, first: int
+) -> F64 | None:
+    """Uniform starts in the box; where the form has ω0, half the particles start
+    at the periodogram's candidate rates (in turn). ``first``: the column of the
+    form's first parameter."""
+    if "omega0_deg_s" not in form.names or not rates:
+        return None
+    pos = rng.uniform(lo, hi, size=(particles, lo.size))
+    col = first + form.names.index("omega0_deg_s")
+    usable = [r for r in rates if lo[col] <= r <= hi[col]]
+    for i in range(min(particles // 2, particles)):
+        if usable:
+            pos[i, col] = usable[i % len(usable)]
+    return np.asarray(pos)
+
+
+#: Phases about the axis scanned for each swarm particle (profiled, not searched).
+N_PHASES = 24
+#: The swarm stage works on about this many samples (every k-th).
+COARSE_SAMPLES = 300
+
+
+def _turn(axis: F64, angle: F64) -> F64:
+    """Rotations (N, 3, 3) by ``angle`` (N,) about the unit ``axis``."""
+    k = axis / np.linalg.norm(axis)
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    a = np.asarray(angle)[:, None, None]
+    return np.asarray(np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx))
+
+
+def _aligning(k_body: F64, k_obs: F64) -> F64:
+    """A rotation Q with Q k_body = k_obs (the shortest)."""
+    v = np.cross(k_body, k_obs)
+    c = float(k_body @ k_obs)
+    if np.linalg.norm(v) < 1e-12:
+        if c > 0:
+            return np.eye(3)
+        perp = np.cross(k_body, [1.0, 0.0, 0.0])
+        if np.linalg.norm(perp) < 1e-6:
+            perp = np.cross(k_body, [0.0, 1.0, 0.0])
+        return np.asarray(_turn(perp, np.array([math.pi]))[0])
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.asarray(np.eye(3) + vx + vx @ vx / (1.0 + c))
+
+
+def rotvec_of(r: F64) -> F64:
+    """The rotation vector of a rotation matrix (angle in [0, π])."""
+    angle = math.acos(max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0)))
+    if angle < 1e-12:
+        return np.zeros(3)
+    if math.pi - angle < 1e-6:
+        # Near a half turn: the axis from the symmetric part.
+        m = (r + np.eye(3)) / 2.0
+        axis = m[int(np.argmax(np.diag(m)))]
+        return np.asarray(axis / np.linalg.norm(axis) * angle)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return np.asarray(w / (2.0 * math.sin(angle)) * angle)
+
+
+def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArray[np.int64]]:
+    """Swarm stage: each row (cosθ_obs, φ_obs, cosθ_body, φ_body, form params...)
+    with R0 = R_k(ψ) Q, Q taking the body axis to the observation-frame axis,
+    at N_PHASES phases ψ: the best −2 ln L of each row and its phase index."""
+    duration = float(problem.data.time_s[-1] - problem.data.time_s[0]) + 1e-9
+    psi = 2.0 * math.pi * np.arange(N_PHASES) / N_PHASES
+    mans, axes, initials = [], [], []
+    for u in us:
+        k_obs = axis_vector(float(u[0]), float(u[1]))
+        k_body = axis_vector(float(u[2]), float(u[3]))
+        own = u[4 : 4 + len(form.names)]
+        values = [10.0**v if lg else v for v, lg in zip(own, form.log, strict=True)]
+        man = form.maneuver(values, max(duration, 1.0))
+        q = _aligning(k_body, k_obs)
+        for r in _turn(k_obs, psi):
+            mans.append(man)
+            axes.append(k_obs)
+            initials.append(r @ q)
+    mu, var = problem.expected(mans, np.array(axes), np.array(initials))
+    c = problem.data.counts[None, :]
+    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var))
+    neg2 = np.where(np.isfinite(neg2), neg2, np.inf).reshape(len(us), N_PHASES)
+    return np.asarray(neg2.min(axis=1)), np.asarray(neg2.argmin(axis=1))
+
+
+def _phase_box(form: Form) -> tuple[F64, F64]:
+    lo, hi = _box(form)
+    return (
+        np.concatenate([[-1.0, -math.pi, -1.0, -math.pi], lo[5:]]),
+        np.concatenate([[1.0, math.pi, 1.0, math.pi], hi[5:]]),
+    )
+
+
+def _from_phase_space(form: Form, u: F64, phase: int) -> F64:
+    """The search vector (rotation vector of R0, axis, form params) of a phase-space row."""
+    k_obs = axis_vector(float(u[0]), float(u[1]))
+    k_body = axis_vector(float(u[2]), float(u[3]))
+    r0 = _turn(k_obs, np.array([2.0 * math.pi * phase / N_PHASES]))[0] @ _aligning(k_body, k_obs)
+    return np.concatenate([rotvec_of(r0), [u[0], u[1]], u[4:]])
+
+
 def fit_form(
     problem: CurveProblem,
     form: Form,
@@ -283,18 +428,35 @@ def fit_form(
 
     settings = swarm or SwarmSettings(particles=40, iterations=60)
     ref = refine or RefineSettings(max_evaluations=3000, xtol_rel=1e-8, ftol_rel=1e-12)
+    from rsolc.rng import generator
+
     lo, hi = _box(form)
+    plo, phi = _phase_box(form)
     optima: list[tuple[float, F64]] = []
     evaluations = 0
+    rates = rate_candidates(problem.data)
+    coarse = problem.subsampled(max(1, problem.data.time_s.size // COARSE_SAMPLES))
     for run in range(swarms):
+        init = _initial_positions(
+            form, plo, phi, settings.particles, rates, generator(seed, run, "curve-init"), 4
+        )
 
         def objective(us: F64) -> F64:
-            return _costs(problem, form, np.asarray(us), None)
+            return _phase_costs(coarse, form, np.asarray(us))[0]
 
-        _, best = run_swarm(
-            objective, lo, hi, settings, seed=seed, run=run, stream=f"curve-{form.kind}"
+        _, best_phase = run_swarm(
+            objective,
+            plo,
+            phi,
+            settings,
+            seed=seed,
+            run=run,
+            stream=f"curve-{form.kind}",
+            init_pos=init,
         )
-        evaluations += settings.particles * settings.iterations
+        evaluations += settings.particles * settings.iterations * N_PHASES
+        _, phase = _phase_costs(coarse, form, best_phase[None, :])
+        best = np.clip(_from_phase_space(form, best_phase, int(phase[0])), lo, hi)
         mu, var = _model_at(problem, form, best)
         g0 = float(profiled_gain(problem.data.counts[None, :], mu, var)[0])
         x0 = np.concatenate([best, [math.log10(g0)]])

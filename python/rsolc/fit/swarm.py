@@ -57,6 +57,7 @@ def run_swarm(
     seed: int,
     run: int,
     stream: str,
+    init_pos: F64 | None = None,
 ) -> tuple[float, F64]:
     """Minimise ``objective`` over the box [lower, upper] with a global-best swarm.
 
@@ -69,6 +70,8 @@ def run_swarm(
     settings : SwarmSettings
     seed, run : int
         The random-number key; ``stream`` names the fit (e.g. ``"brdf-pso"``).
+    init_pos : ndarray (particles, D), optional
+        The particles' starting positions (default: uniform in the box).
 
     Returns
     -------
@@ -82,6 +85,7 @@ def run_swarm(
             dimensions=int(np.asarray(lower).size),
             options={"c1": settings.c1, "c2": settings.c2, "w": settings.w},
             bounds=(lower, upper),
+            init_pos=init_pos,
         )
         cost, best = optimizer.optimize(objective, iters=settings.iterations, verbose=False)
     return float(cost), np.asarray(best, dtype=np.float64)
