@@ -304,6 +304,20 @@ def _echo_fit(best: FitResult) -> None:
     default=None,
     help="Write the result as JSON.",
 )
+@click.option(
+    "-o",
+    "--output",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Write the best-fit expected curve as an ECSV recording.",
+)
+@click.option(
+    "--plot",
+    "plot_out",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Figure: recording, best fit, residuals / sigma (.png or .pdf).",
+)
 @overwrite_option()
 def fit_curve_cmd(
     recording: str,
@@ -320,6 +334,8 @@ def fit_curve_cmd(
     iterations: int,
     seed: int,
     json_out: str | None,
+    output: str | None,
+    plot_out: str | None,
     overwrite: bool,
 ) -> None:
     """Fit the simulation to one recorded light curve: attitude inversion.
@@ -332,16 +348,20 @@ def fit_curve_cmd(
 
     \b
     Example:
-      rsolc fit-curve curve.ecsv --maneuver tumbling --json fit.json
+      rsolc fit-curve curve.ecsv --maneuver tumbling --json fit.json --plot fit.png
       rsolc fit-curve track.csv --tle sat.tle --site site.toml --maneuver auto
     """
-    if json_out is not None:
-        from rsolc.fileio import check_output
+    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
 
-        check_output(json_out, overwrite=overwrite, inputs=(recording,))
-    from rsolc.dataset.recording import read_recording
+    check_distinct_outputs(json_out, output, plot_out)
+    for path in (json_out, output, plot_out):
+        if path is not None:
+            check_output(path, overwrite=overwrite, inputs=(recording,))
+    if plot_out is not None:
+        check_plot_suffix(plot_out)
+    from rsolc.dataset.recording import read_recording, write_recording
     from rsolc.fileio import atomic_output
-    from rsolc.fit.curve import FORMS, fit_curve, problem_from_recording
+    from rsolc.fit.curve import FORMS, fit_curve, fitted_recording, problem_from_recording
     from rsolc.fit.swarm import SwarmSettings
 
     rec = read_recording(recording)
@@ -357,7 +377,7 @@ def fit_curve_cmd(
         warn=lambda text: click.echo(f"rsolc: warning: {text}", err=True),
     )
     classes = list(FORMS) if maneuver == "auto" else [maneuver]
-    result = fit_curve(
+    result, best = fit_curve(
         problem,
         classes,
         seed=seed,
@@ -376,3 +396,16 @@ def fit_curve_cmd(
         with atomic_output(json_out) as tmp:
             tmp.write_text(text + "\n", encoding="utf-8")
         click.echo(f"wrote {json_out}")
+    if output is not None or plot_out is not None:
+        series, meta = fitted_recording(problem, best, rec.meta, result)
+        if output is not None:
+            write_recording(output, series, meta)
+            click.echo(f"wrote {output}")
+        if plot_out is not None:
+            from rsolc.plots.fit import plot_curve_fit
+
+            sigma = series["sigma_dn"]
+            plot_curve_fit(
+                series["time_s"], problem.data.counts, series["counts"], sigma, result, plot_out
+            )
+            click.echo(f"wrote {plot_out}")

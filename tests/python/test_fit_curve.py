@@ -153,8 +153,16 @@ def test_fit_curve_command_writes_its_json(tmp_path: Path) -> None:
         "5",
         "--json",
         str(out),
+        "-o",
+        str(tmp_path / "fitted.ecsv"),
+        "--plot",
+        str(tmp_path / "fit.png"),
     )
     assert r.returncode == 0, r.stderr
+    fitted = read_recording(tmp_path / "fitted.ecsv")
+    assert fitted.meta["fit"]["chi2_dof"] > 0 and fitted.meta["class"] == "tumbling"
+    assert {"sigma_dn", "residual_sigma"} <= set(fitted.series)
+    assert (tmp_path / "fit.png").stat().st_size > 5000
     doc = json.loads(out.read_text())
     for key in ("class", "maneuver", "axis", "initial_orientation", "gain", "chi2_dof"):
         assert key in doc

@@ -187,6 +187,11 @@ class CurveProblem:
         )
 
     @property
+    def full_scale_dn(self) -> float:
+        """The ADC's largest count, 2^b − 1."""
+        return float(2**self.telescope.adc_bits - 1)
+
+    @property
     def dn_per_electron(self) -> float:
         """Eq. 27's gain, DN per electron."""
         return float(2.0**self.telescope.adc_bits / self.telescope.full_well_e)
@@ -218,24 +223,45 @@ class CurveProblem:
 
 
 def profiled_gain(counts: F64, mu: F64, var: F64) -> F64:
-    """Per row, the gain minimising Σ (c − g μ)² / V over valid samples (V at g = 1),
-    clipped to [1/GAIN_SPAN, GAIN_SPAN]."""
-    w = 1.0 / var
+    """Per row, the gain minimising Σ (c − g μ)² / V over valid samples above zero
+    (V at g = 1; clamped zeros carry little about the scale), clipped to
+    [1/GAIN_SPAN, GAIN_SPAN]."""
+    w = np.where(counts > 0, 1.0 / var, 0.0)
     num = np.nansum(w * counts * mu, axis=-1)
     den = np.nansum(w * mu * mu, axis=-1)
     g = np.divide(num, den, out=np.ones_like(num), where=den > 0)
     return np.asarray(np.clip(g, 1.0 / GAIN_SPAN, GAIN_SPAN))
 
 
-def neg2_log_likelihood(counts: F64, mu: F64, var: F64, gain: F64) -> tuple[F64, F64]:
-    """(−2 ln L, χ²) per row at the given gains, gaps skipped."""
+def neg2_log_likelihood(
+    counts: F64, mu: F64, var: F64, gain: F64, full_scale: float = math.inf
+) -> tuple[F64, F64]:
+    """(−2 ln L, χ²) per row at the given gains, gaps skipped.
+
+    Counts at 0 or at the ADC's ``full_scale`` are censored (Eq. 27 clamps the
+    draw): their likelihood is the probability of the clamp, Φ((½ − μ)/σ) or
+    Φ((μ − full_scale + ½)/σ), and their χ² term the one-sided residual.
+    """
+    from scipy.special import log_ndtr
+
     g = np.asarray(gain, dtype=np.float64)[..., None]
     model = g * mu
     v = g * g * (var - 1.0 / 12.0) + 1.0 / 12.0
-    r2 = (counts - model) ** 2 / v
+    sd = np.sqrt(v)
     valid = np.isfinite(counts)
-    chi2 = np.where(valid, r2, 0.0).sum(axis=-1)
-    return chi2 + np.where(valid, np.log(v), 0.0).sum(axis=-1), chi2
+    low = valid & (counts <= 0.0)
+    high = valid & (counts >= full_scale)
+    free = valid & ~low & ~high
+    r2 = np.where(free, (counts - model) ** 2 / v, 0.0)
+    z_low = (0.5 - model) / sd
+    z_high = (model - full_scale + 0.5) / sd
+    r2 = r2 + np.where(low, np.maximum(-z_low, 0.0) ** 2, 0.0)
+    r2 = r2 + np.where(high, np.maximum(-z_high, 0.0) ** 2, 0.0)
+    chi2 = r2.sum(axis=-1)
+    neg2 = np.where(free, (counts - model) ** 2 / v + np.log(v), 0.0)
+    neg2 = neg2 - 2.0 * np.where(low, log_ndtr(z_low), 0.0)
+    neg2 = neg2 - 2.0 * np.where(high, log_ndtr(z_high), 0.0)
+    return neg2.sum(axis=-1), chi2
 
 
 @dataclass
@@ -289,7 +315,7 @@ def _costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64
     mu, var = problem.expected(mans, np.array(axes), np.array(initials))
     c = problem.data.counts[None, :]
     g = profiled_gain(c, mu, var) if gains is None else gains
-    neg2, _ = neg2_log_likelihood(c, mu, var, g)
+    neg2, _ = neg2_log_likelihood(c, mu, var, g, problem.full_scale_dn)
     return np.asarray(np.where(np.isfinite(neg2), neg2, np.inf))
 
 
@@ -392,7 +418,7 @@ def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArr
             initials.append(r @ q)
     mu, var = problem.expected(mans, np.array(axes), np.array(initials))
     c = problem.data.counts[None, :]
-    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var))
+    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var), problem.full_scale_dn)
     neg2 = np.where(np.isfinite(neg2), neg2, np.inf).reshape(len(us), N_PHASES)
     return np.asarray(neg2.min(axis=1)), np.asarray(neg2.argmin(axis=1))
 
@@ -485,7 +511,9 @@ def fit_form(
     optima.sort(key=lambda o: o[0])
     value, x = optima[0]
     mu, var = _model_at(problem, form, x[:-1])
-    _, chi2 = neg2_log_likelihood(problem.data.counts[None, :], mu, var, np.array([10.0 ** x[-1]]))
+    _, chi2 = neg2_log_likelihood(
+        problem.data.counts[None, :], mu, var, np.array([10.0 ** x[-1]]), problem.full_scale_dn
+    )
     n = int(np.count_nonzero(problem.data.valid))
     return FitResult(
         form=form,
@@ -596,9 +624,10 @@ def fit_curve(
     swarms: int = 3,
     swarm: SwarmSettings | None = None,
     refine: RefineSettings | None = None,
-) -> dict[str, Any]:
+) -> tuple[dict[str, Any], FitResult]:
     """Fit every form of the classes named and rank by BIC; alternatives within
-    ΔBIC 2 of the best are listed."""
+    ΔBIC 2 of the best are listed. Returns the report (docs/formats.md,
+    "fit-curve JSON") and the best form's FitResult."""
     t0 = time.perf_counter()
     unknown = [c for c in classes if c not in FORMS]
     if unknown:
@@ -630,7 +659,7 @@ def fit_curve(
     ]
     out["effects"] = [e.as_dict() for e in problem.effects]
     out["elapsed_s"] = time.perf_counter() - t0
-    return out
+    return out, best
 
 
 # --------------------------------------------------------------------------- from a recording
@@ -769,3 +798,40 @@ def problem_from_recording(
     )
     data = CurveData(np.asarray(recording.time_s, dtype=np.float64), np.asarray(recording.counts))
     return CurveProblem(model, tel, site_profile, geometry, data, tuple(effects), threads)
+
+
+def best_model(problem: CurveProblem, result: FitResult) -> tuple[F64, F64]:
+    """The best fit's expected counts g μ (DN) and their σ (DN), each (T,)."""
+    mu, var = _model_at(problem, result.form, result.x[:-1])
+    g = 10.0 ** float(result.x[-1])
+    v = g * g * (var[0] - 1.0 / 12.0) + 1.0 / 12.0
+    return np.asarray(g * mu[0]), np.asarray(np.sqrt(v))
+
+
+def fitted_recording(
+    problem: CurveProblem, result: FitResult, source_meta: dict[str, Any], report: dict[str, Any]
+) -> tuple[dict[str, F64], dict[str, Any]]:
+    """Series and metadata of the best-fit expected curve as a recording: counts
+    = the model (float DN), ``sigma_dn``, ``residual_sigma`` (recording − model)/σ;
+    metadata: the recording's geometry inputs, and the fit (``fit``) with the
+    fitted maneuver, axis and orientation under the keys recordings use."""
+    model, sigma = best_model(problem, result)
+    series = {
+        "time_s": problem.data.time_s,
+        "counts": model,
+        "sigma_dn": sigma,
+        "residual_sigma": (problem.data.counts - model) / sigma,
+    }
+    keep = ("t0_unix", "tle", "tle_file", "site", "telescope", "mesh", "materials")
+    meta = {k: source_meta[k] for k in keep if k in source_meta}
+    meta.update(
+        {
+            "class": report["class"],
+            "maneuver": report["maneuver"],
+            "axis": report["axis"],
+            "initial_orientation": report["initial_orientation"],
+            "effects": report["effects"],
+            "fit": {k: v for k, v in report.items() if k not in ("alternatives",)},
+        }
+    )
+    return series, meta

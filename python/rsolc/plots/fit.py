@@ -1,0 +1,62 @@
+"""The fit of one light curve (``rsolc fit-curve --plot``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rsolc.fileio import check_plot_suffix
+from rsolc.plots.common import _pyplot, save_figure
+
+
+def plot_curve_fit(
+    time_s: NDArray[np.float64],
+    counts: NDArray[np.float64],
+    model: NDArray[np.float64],
+    sigma: NDArray[np.float64],
+    report: dict[str, Any],
+    path: str | Path,
+) -> Path:
+    """Recording (points), best fit (line) and the residuals normalised by σ.
+
+    Parameters
+    ----------
+    time_s, counts : ndarray (T,)
+        The recording (NaN counts: gaps).
+    model, sigma : ndarray (T,)
+        The best fit's expected counts and their noise σ, DN.
+    report : dict
+        fit-curve's result (class, maneuver, χ²/dof, gain) for the title.
+    path : str or Path
+        Output, ``.png`` or ``.pdf``.
+    """
+    check_plot_suffix(path)
+    plt = _pyplot()
+    fig, (top, low) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, height_ratios=[2, 1])
+    top.plot(time_s, counts, ".", ms=2.5, color="C0", label="recording")
+    top.plot(time_s, model, "-", lw=1.2, color="C3", label="best fit")
+    top.fill_between(time_s, model - sigma, model + sigma, color="C3", alpha=0.15, lw=0)
+    top.set_ylabel("digital counts [ADU]")
+    top.grid(alpha=0.3)
+    top.legend(loc="upper left", fontsize=8)
+    r = (counts - model) / sigma
+    low.plot(time_s, r, ".", ms=2.0, color="C2")
+    low.axhline(0.0, color="k", lw=0.8)
+    for level in (-3.0, 3.0):
+        low.axhline(level, color="k", lw=0.6, ls=":")
+    low.set_ylabel(r"(recording $-$ fit)/$\sigma$")
+    low.set_xlabel("time [s]")
+    low.grid(alpha=0.3)
+    m = report.get("maneuver", {})
+    fig.suptitle(
+        f"fit: {report.get('class')} ({m.get('kind')}), "
+        f"ω0 = {m.get('omega0_deg_s', float('nan')):.3f} deg/s, "
+        f"gain {report.get('gain', float('nan')):.3f}, "
+        f"χ²/dof {report.get('chi2_dof', float('nan')):.3f}",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return save_figure(fig, path)
