@@ -27,6 +27,7 @@ from typing import Any
 import click
 
 from rsolc._version import __version__
+from rsolc_cli.bench import bench
 from rsolc_cli.demo import demo, mesh_info
 from rsolc_cli.fit import fit_brdf, fit_curve_cmd
 from rsolc_cli.ml import classify, evaluate, export_model_cmd, train
@@ -83,6 +84,7 @@ cli.add_command(export_model_cmd)
 cli.add_command(evaluate)
 cli.add_command(classify)
 cli.add_command(plot)
+cli.add_command(bench)
 
 
 #: Longest message printed: a value quoted from a damaged file may be megabytes.

@@ -10,6 +10,7 @@ import sys
 
 # Every command and group of the CLI, top level and under ``plot``.
 COMMANDS = [
+    "bench",
     "classify",
     "demo",
     "evaluate",

@@ -199,3 +199,36 @@ def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
     }
     assert 0 < sigma["omega0_deg_s"] < 0.05 * man.omega0_deg_s
     assert 0 < sigma["gain"] < 0.05
+
+
+def test_bench_summary_counts_errors_aliases_and_classes() -> None:
+    from rsolc.fit.bench import summarise
+
+    def row(true_c: str, fit_c: str, w: float, fw: float, chi: float, snr: float) -> dict:
+        rel = abs(fw - w) / w if w else math.nan
+        return {
+            "true_class": true_c,
+            "fit_class": fit_c,
+            "true_omega0_deg_s": w,
+            "fit_omega0_deg_s": fw,
+            "omega0_rel_error": rel,
+            "alias": bool(w and abs(fw / w - 2.0) < 0.1),
+            "chi2_dof": chi,
+            "peak_snr": snr,
+            "seconds": 10.0,
+        }
+
+    rows = [
+        row("tumbling", "tumbling", 10.0, 10.2, 1.0, 25.0),  # 2 %
+        row("tumbling", "tumbling", 10.0, 20.0, 3.0, 30.0),  # an alias
+        row("tumbling", "stabilizing", 8.0, 8.1, 1.05, 12.0),
+        row("inactive", "inactive", 0.0, 0.0, 0.95, 8.0),
+    ]
+    s = summarise(rows)
+    t = s["tumbling"]
+    assert t["curves"] == 3 and t["share_within_5pct"] == pytest.approx(2 / 3)
+    assert t["share_at_alias"] == pytest.approx(1 / 3)
+    assert t["peak_snr_ge_20_curves"] == 2 and t["peak_snr_ge_20_share_within_5pct"] == 0.5
+    assert s["chi2_dof_within_0.9_1.1"] == 0.75 and s["class_accuracy"] == 0.75
+    order = s["class_order"]
+    assert s["confusion"][order.index("tumbling")][order.index("stabilizing")] == 1

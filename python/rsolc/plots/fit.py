@@ -60,3 +60,37 @@ def plot_curve_fit(
     )
     fig.tight_layout()
     return save_figure(fig, path)
+
+
+def plot_fit_bench(result: dict[str, Any], path: str | Path) -> Path:
+    """``rsolc bench fit-curve``'s figure: ω0's relative error against peak SNR
+    (tumbling curves) and the χ²/dof of every fit."""
+    check_plot_suffix(path)
+    plt = _pyplot()
+    rows = result["rows"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    tumbling = [r for r in rows if r["true_class"] == "tumbling" and r["true_omega0_deg_s"] > 0]
+    if tumbling:
+        left.scatter(
+            [r["peak_snr"] for r in tumbling],
+            [max(r["omega0_rel_error"], 1e-5) for r in tumbling],
+            c=["C3" if r["alias"] else "C0" for r in tumbling],
+            s=14,
+        )
+        left.set_yscale("log")
+        left.axhline(0.05, color="k", ls=":", lw=0.8)
+    left.set_xlabel("peak SNR")
+    left.set_ylabel("|ω0 fit − truth| / truth (red: alias)")
+    left.grid(alpha=0.3)
+    chi = [r["chi2_dof"] for r in rows]
+    right.hist(chi, bins=30, color="C2")
+    for x in (0.9, 1.1):
+        right.axvline(x, color="k", ls=":", lw=0.8)
+    right.set_xlabel("χ²/dof of the best fit")
+    right.set_ylabel("fits")
+    fig.suptitle(
+        f"bench fit-curve: {len(rows)} fits, class accuracy {result['class_accuracy']:.0%}",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return save_figure(fig, path)

@@ -1,0 +1,117 @@
+"""Benchmarks of whole tasks: the ``rsolc bench`` group."""
+
+from __future__ import annotations
+
+import click
+
+from rsolc_cli.options import overwrite_option, quiet_option, seed_option
+
+
+@click.group()
+def bench() -> None:
+    """Measure a task on simulated data with known truth.
+
+    \b
+    Example:
+      rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2
+    """
+
+
+@bench.command("fit-curve")
+@click.option("-n", "n_curves", default=20, show_default=True, type=click.IntRange(1, 100_000))
+@seed_option()
+@click.option(
+    "--maneuver",
+    type=click.Choice(["auto", "tumbling", "stabilizing", "accelerating", "inactive"]),
+    default="auto",
+    show_default=True,
+    help="The class(es) each fit may choose from (auto: all, ranked by BIC).",
+)
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(1, 64))
+@click.option("--swarms", default=3, show_default=True, type=click.IntRange(1, 50))
+@click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))
+@click.option("--iterations", default=60, show_default=True, type=click.IntRange(1, 100_000))
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
+@overwrite_option()
+@quiet_option()
+def bench_fit_curve_cmd(
+    n_curves: int,
+    seed: int,
+    maneuver: str,
+    workers: int,
+    swarms: int,
+    particles: int,
+    iterations: int,
+    json_out: str | None,
+    plot_out: str | None,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
+    """Blind fits of N simulated recordings with known truth (fit-curve's targets).
+
+    Curve i of `rsolc simulate --seed SEED` on the shipped defaults is fitted
+    without its attitude and scored: omega0's relative error (median, 90th
+    percentile, share within 5 %, share at a period alias), the class chosen
+    against the truth, chi2/dof and the time per fit.
+
+    \b
+    Example:
+      rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2 --json b.json
+    """
+    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+
+    check_distinct_outputs(json_out, plot_out)
+    for path in (json_out, plot_out):
+        if path is not None:
+            check_output(path, overwrite=overwrite)
+    if plot_out is not None:
+        check_plot_suffix(plot_out)
+    import json
+
+    from rsolc.fileio import atomic_output
+    from rsolc.fit.bench import bench_fit_curve
+    from rsolc.fit.curve import FORMS
+
+    classes = list(FORMS) if maneuver == "auto" else [maneuver]
+
+    def say(row: dict[str, object]) -> None:
+        if not quiet:
+            click.echo(
+                f"  curve {row['index']}: {row['true_class']} -> {row['fit_class']}, "
+                f"omega0 {row['true_omega0_deg_s']:.2f} -> {row['fit_omega0_deg_s']:.2f} deg/s, "
+                f"chi2/dof {row['chi2_dof']:.2f} ({row['seconds']:.0f} s)",
+                err=True,
+            )
+
+    result = bench_fit_curve(
+        n_curves,
+        seed,
+        classes,
+        workers=workers,
+        swarms=swarms,
+        particles=particles,
+        iterations=iterations,
+        on_result=say,
+    )
+    t = result["tumbling"]
+    click.echo(
+        f"{n_curves} fits: class accuracy {result['class_accuracy']:.1%}, chi2/dof median "
+        f"{result['chi2_dof_median']:.2f} ({result['chi2_dof_within_0.9_1.1']:.0%} within "
+        f"0.9-1.1), {result['seconds_per_fit_median']:.0f} s per fit"
+    )
+    if t["curves"]:
+        click.echo(
+            f"tumbling ({t['curves']}): omega0 error median {t['omega0_rel_error_median']:.1%}, "
+            f"p90 {t['omega0_rel_error_p90']:.1%}, within 5 % {t['share_within_5pct']:.0%}, "
+            f"at an alias {t['share_at_alias']:.0%}"
+        )
+    if json_out is not None:
+        with atomic_output(json_out) as tmp:
+            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+        click.echo(f"wrote {json_out}")
+    if plot_out is not None:
+        from rsolc.plots.fit import plot_fit_bench
+
+        plot_fit_bench(result, plot_out)
+        click.echo(f"wrote {plot_out}")

@@ -1,0 +1,167 @@
+"""``rsolc bench fit-curve``: blind fits of simulated recordings with known truth.
+
+Curve i of ``SimulationConfig(n_curves=N, seed=S)`` (the default configuration:
+noise on, the dataset's ranges, 120 s at 10 Hz) is simulated exactly as
+``rsolc simulate`` draws it, fitted blind (its attitude is never shown to the
+fit) and scored against its truth: ω0's relative error (and whether it sits at
+a period alias, ω0 × 2^±k or × 3^±1), the class ``auto`` picks, χ²/dof and the
+time per fit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+import numpy as np
+
+from rsolc.vocabulary import CLASS_NAMES
+
+#: Ratios counted as a period alias of the true rate.
+ALIASES = (0.25, 1 / 3, 0.5, 2.0, 3.0, 4.0)
+
+_STATE: dict[str, Any] = {}
+
+
+def _init(
+    seed: int, classes: tuple[str, ...], swarms: int, particles: int, iterations: int
+) -> None:
+    from rsolc.dataset.draws import SimulationConfig, usable_passes
+    from rsolc.dataset.jobs import _load, prepare_job
+
+    state = _load(prepare_job())
+    # Fitting one class: the curves are drawn from that class only.
+    cfg = SimulationConfig(n_curves=1, seed=seed, classes=classes)
+    _STATE.update(
+        state=state,
+        cfg=cfg,
+        windows=usable_passes(state["catalog"], cfg.duration_s),
+        classes=classes,
+        search=(swarms, particles, iterations),
+    )
+
+
+def _one(index: int) -> dict[str, Any]:
+    """Simulate curve ``index``, fit it blind, score it."""
+    from rsolc.dataset.block import _window, pass_geometry, simulate_block
+    from rsolc.dataset.draws import draw_curve
+    from rsolc.fit.curve import CurveData, CurveProblem, fit_curve
+    from rsolc.fit.swarm import SwarmSettings
+
+    st = _STATE["state"]
+    cfg = _STATE["cfg"]
+    d = draw_curve(index, cfg, _STATE["windows"])
+    out = simulate_block(index, 1, cfg, st["catalog"], st["model"], st["telescope"], st["site"])
+    arrays = st["catalog"].pass_arrays(d.pass_id)
+    times = np.arange(cfg.n_samples) / cfg.rate_hz
+    w = _window(arrays, float(arrays["t_unix"][0]) + d.offset_s, times)
+    geo = {k: w[k][None] for k in w if k not in ("sun", "observer", "position_km", "t_unix")}
+    geometry = pass_geometry(
+        times, w["sun"][None], w["observer"][None], w["position_km"][None], geo
+    )
+    problem = CurveProblem(
+        st["model"],
+        st["telescope"],
+        st["site"],
+        geometry,
+        CurveData(times, out["counts"][0].astype(np.float64)),
+    )
+    swarms, particles, iterations = _STATE["search"]
+    t0 = time.perf_counter()
+    report, _ = fit_curve(
+        problem,
+        list(_STATE["classes"]),
+        seed=index,
+        swarms=swarms,
+        swarm=SwarmSettings(particles=particles, iterations=iterations),
+    )
+    elapsed = time.perf_counter() - t0
+    true_w, fit_w = d.maneuver.omega0_deg_s, report["maneuver"]["omega0_deg_s"]
+    rel = abs(fit_w - true_w) / true_w if true_w > 0 else math.nan
+    alias = bool(
+        true_w > 0 and any(abs(fit_w / true_w - a) < 0.05 * a for a in ALIASES) and rel > 0.05
+    )
+    return {
+        "index": index,
+        "true_class": CLASS_NAMES[d.label],
+        "true_kind": d.maneuver.kind,
+        "fit_class": report["class"],
+        "fit_kind": report["maneuver"]["kind"],
+        "true_omega0_deg_s": true_w,
+        "fit_omega0_deg_s": fit_w,
+        "omega0_rel_error": rel,
+        "alias": alias,
+        "chi2_dof": report["chi2_dof"],
+        "peak_snr": float(out["meta/peak_snr"][0]),
+        "seconds": elapsed,
+    }
+
+
+def bench_fit_curve(
+    n: int,
+    seed: int,
+    classes: Sequence[str],
+    *,
+    workers: int = 1,
+    swarms: int = 3,
+    particles: int = 40,
+    iterations: int = 60,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Fit curves 0 … n−1 of ``seed`` blind with the classes given (all: ``auto``),
+    the curves drawn from those classes in turn.
+
+    Returns per-curve rows and the summary figures of issue 12 (docs/formats.md,
+    "bench fit-curve JSON").
+    """
+    args = (seed, tuple(classes), swarms, particles, iterations)
+    rows: list[dict[str, Any]] = []
+    if workers <= 1:
+        _init(*args)
+        for i in range(n):
+            rows.append(_one(i))
+            if on_result:
+                on_result(rows[-1])
+    else:
+        with ProcessPoolExecutor(workers, initializer=_init, initargs=args) as pool:
+            for row in pool.map(_one, range(n)):
+                rows.append(row)
+                if on_result:
+                    on_result(row)
+    return {"config": {"n": n, "seed": seed, "classes": list(classes)}, **summarise(rows)}
+
+
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The issue's figures from per-curve rows."""
+    chi = np.array([r["chi2_dof"] for r in rows])
+    rot = [r for r in rows if r["true_omega0_deg_s"] > 0 and r["true_class"] == "tumbling"]
+    rel = np.array([r["omega0_rel_error"] for r in rot])
+    bright = [r for r in rot if r["peak_snr"] >= 20]
+    out: dict[str, Any] = {
+        "rows": rows,
+        "seconds_per_fit_median": float(np.median([r["seconds"] for r in rows])) if rows else None,
+        "chi2_dof_median": float(np.median(chi)) if rows else None,
+        "chi2_dof_within_0.9_1.1": float(np.mean((chi >= 0.9) & (chi <= 1.1))) if rows else None,
+        "tumbling": {
+            "curves": len(rot),
+            "omega0_rel_error_median": float(np.median(rel)) if rot else None,
+            "omega0_rel_error_p90": float(np.percentile(rel, 90)) if rot else None,
+            "share_within_5pct": float(np.mean(rel <= 0.05)) if rot else None,
+            "share_at_alias": float(np.mean([r["alias"] for r in rot])) if rot else None,
+            "peak_snr_ge_20_curves": len(bright),
+            "peak_snr_ge_20_share_within_5pct": (
+                float(np.mean([r["omega0_rel_error"] <= 0.05 for r in bright])) if bright else None
+            ),
+        },
+    }
+    labels = list(CLASS_NAMES)
+    confusion = np.zeros((len(labels), len(labels)), dtype=int)
+    for r in rows:
+        confusion[labels.index(r["true_class"]), labels.index(r["fit_class"])] += 1
+    out["class_order"] = labels
+    out["confusion"] = confusion.tolist()
+    out["class_accuracy"] = float(np.trace(confusion) / max(confusion.sum(), 1))
+    return out
