@@ -232,3 +232,56 @@ def test_bench_summary_counts_errors_aliases_and_classes() -> None:
     assert s["chi2_dof_within_0.9_1.1"] == 0.75 and s["class_accuracy"] == 0.75
     order = s["class_order"]
     assert s["confusion"][order.index("tumbling")][order.index("stabilizing")] == 1
+
+
+def _iso_csv(tmp_path: Path) -> Path:
+    """The shipped tumbling sample as an observer would give it: ISO-8601 UTC times
+    and counts, nothing else."""
+    from datetime import datetime, timezone
+
+    rec = read_recording(data_path(SAMPLE))
+    t0 = float(rec.meta["t0_unix"])
+    rows = ["time,counts"]
+    for t, c in zip(rec.time_s, rec.counts, strict=True):
+        stamp = datetime.fromtimestamp(t0 + float(t), tz=timezone.utc)
+        rows.append(f"{stamp.isoformat(timespec='microseconds').replace('+00:00', 'Z')},{int(c)}")
+    path = tmp_path / "track.csv"
+    path.write_text("\n".join(rows) + "\n", encoding="utf-8")
+    return path
+
+
+def test_a_plain_csv_is_fitted_from_tle_and_site(tmp_path: Path) -> None:
+    csv = _iso_csv(tmp_path)
+    rec = read_recording(csv)
+    problem = problem_from_recording(
+        rec,
+        tle=str(data_path("tle/cryosat2_2010_2022.tle")),
+        site=str(data_path("site_atlanta.toml")),
+    )
+    man, axis, r0 = _truth(read_recording(data_path(SAMPLE)))
+    mu, _ = problem.expected([man], axis[None], r0[None])
+    ecsv = problem_from_recording(read_recording(data_path(SAMPLE)))
+    mu_ecsv, _ = ecsv.expected([man], axis[None], r0[None])
+    # The same geometry from the TLE history as from the ECSV's own TLE.
+    np.testing.assert_allclose(mu, mu_ecsv, rtol=1e-6, atol=1e-6)
+
+
+def test_a_stale_tle_is_a_warning_naming_the_days(tmp_path: Path) -> None:
+    csv = _iso_csv(tmp_path)
+    lines = data_path("tle/cryosat2_2010_2022.tle").read_text().splitlines()[:2]
+    old = tmp_path / "old.tle"
+    old.write_text("\n".join(lines) + "\n", encoding="ascii")
+    warnings: list[str] = []
+    with pytest.raises(InputError):
+        # A 2010 TLE propagated to 2019 is far off: SGP4 still runs, but the
+        # satellite is elsewhere (below the horizon) - the fit is refused; the
+        # warning came first.
+        problem_from_recording(
+            read_recording(csv),
+            tle=str(old),
+            site=str(data_path("site_atlanta.toml")),
+            warn=warnings.append,
+        )
+    assert warnings and "days from the recording" in warnings[0]
+    days = float(warnings[0].split("is ")[1].split(" days")[0])
+    assert days > 3000
