@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from rsolc_cli.options import overwrite_option, quiet_option, seed_option
+from rsolc_cli.options import maneuver_option, overwrite_option, quiet_option, seed_option
 
 
 @click.group()
@@ -20,13 +20,7 @@ def bench() -> None:
 @bench.command("fit-curve")
 @click.option("-n", "n_curves", default=20, show_default=True, type=click.IntRange(1, 100_000))
 @seed_option()
-@click.option(
-    "--maneuver",
-    type=click.Choice(["auto", "tumbling", "stabilizing", "accelerating", "inactive"]),
-    default="auto",
-    show_default=True,
-    help="The class(es) each fit may choose from (auto: all, ranked by BIC).",
-)
+@maneuver_option("The class(es) each fit may choose from (auto: all, ranked by BIC).")
 @click.option("--workers", default=1, show_default=True, type=click.IntRange(1, 64))
 @click.option("--swarms", default=3, show_default=True, type=click.IntRange(1, 50))
 @click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))

@@ -12,6 +12,7 @@ import click
 from rsolc_cli.options import (
     MAX_COUNT,
     json_option,
+    maneuver_option,
     materials_option,
     mesh_option,
     overwrite_option,
@@ -277,13 +278,7 @@ def _echo_fit(best: FitResult) -> None:
 
 @click.command("fit-curve")
 @click.argument("recording", type=click.Path(dir_okay=False))
-@click.option(
-    "--maneuver",
-    type=click.Choice(["auto", "tumbling", "stabilizing", "accelerating", "inactive"]),
-    default="auto",
-    show_default=True,
-    help="The class to fit; auto fits every class and ranks them by BIC.",
-)
+@maneuver_option("The class to fit; auto fits every class and ranks them by BIC.")
 @physics_option
 @click.option("--tle", type=click.Path(dir_okay=False), default=None, help="TLE file (plain CSV).")
 @click.option("--norad", type=click.IntRange(1, 999_999_999), default=None, help="Object in --tle.")

@@ -161,3 +161,14 @@ def physics_option(f: FC) -> FC:
         callback=_parse_physics,
         help=PHYSICS_HELP,
     )(f)
+
+
+def maneuver_option(help: str) -> Callable[[FC], FC]:
+    """``--maneuver auto|tumbling|stabilizing|accelerating|inactive`` (default auto)."""
+    return click.option(
+        "--maneuver",
+        type=click.Choice(["auto", "tumbling", "stabilizing", "accelerating", "inactive"]),
+        default="auto",
+        show_default=True,
+        help=help,
+    )

@@ -5,6 +5,15 @@
 namespace rsolc_py {
 
 namespace {
+py::dict as_dict(const rsolc::RefineResult& r) {
+  py::dict out;
+  out["x"] = py::array_t<double>(static_cast<py::ssize_t>(r.x.size()), r.x.data());
+  out["value"] = r.value;
+  out["evaluations"] = r.evaluations;
+  out["status"] = r.status;
+  return out;
+}
+
 std::vector<double> vec8(const py::object& a, const char* name) {
   auto v = array_arg<double>(a, name, {8}, "(8,)");
   return {v.data(), v.data() + 8};
@@ -40,12 +49,7 @@ void bind_optimize(py::module_& m) {
               log_space ? rsolc::ResidualSpace::log : rsolc::ResidualSpace::linear, opts,
               log_scale);
         }
-        py::dict out;
-        out["x"] = py::array_t<double>(static_cast<py::ssize_t>(r.x.size()), r.x.data());
-        out["value"] = r.value;
-        out["evaluations"] = r.evaluations;
-        out["status"] = r.status;
-        return out;
+        return as_dict(r);
       },
       py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("sun"), py::arg("observer"),
       py::arg("measured"), py::arg("weights") = py::none(), py::arg("log_space") = false,
@@ -74,12 +78,7 @@ void bind_optimize(py::module_& m) {
         const rsolc::RefineResult r =
             rsolc::refine_praxis(objective, {a.data(), a.data() + d}, {lo.data(), lo.data() + d},
                                  {hi.data(), hi.data() + d}, opts);
-        py::dict out;
-        out["x"] = py::array_t<double>(static_cast<py::ssize_t>(r.x.size()), r.x.data());
-        out["value"] = r.value;
-        out["evaluations"] = r.evaluations;
-        out["status"] = r.status;
-        return out;
+        return as_dict(r);
       },
       py::arg("f"), py::arg("x0"), py::arg("lower"), py::arg("upper"), py::arg("xtol_rel") = 1e-8,
       py::arg("ftol_rel") = 1e-12, py::arg("max_evaluations") = 20000, py::arg("seed") = 0);

@@ -113,13 +113,16 @@ def test_shift_series_against_its_twin() -> None:
     np.testing.assert_allclose(shift_series(t, line, t - 0.35), 2.0 + 3.0 * (t - 0.35)[None, :])
 
 
-def test_time_offset_zero_is_bit_identical(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=3, seed=4)
+def _with_and_without(engine: Engine, n: int, physics: str) -> tuple[dict, dict]:  # noqa: F811
+    """Curves 0 .. n-1 of seed 4 on the engine's passes, without and with ``physics``."""
+    cfg = SimulationConfig(n_curves=n, seed=4)
     args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 3, cfg, *args)
-    zero = simulate_block(
-        0, 3, dataclasses.replace(cfg, effects=parse_effects("time_offset")), *args
-    )
+    with_fx = dataclasses.replace(cfg, effects=parse_effects(physics))
+    return simulate_block(0, n, cfg, *args), simulate_block(0, n, with_fx, *args)
+
+
+def test_time_offset_zero_is_bit_identical(engine: Engine) -> None:  # noqa: F811
+    plain, zero = _with_and_without(engine, 3, "time_offset")
     for key, value in plain.items():
         assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
 
@@ -192,12 +195,27 @@ def _core_dicts(engine: Engine) -> tuple[dict[str, float], dict[str, float]]:  #
     return plain(engine.telescope.to_core()), plain(engine.site.atmosphere())
 
 
+def _body_fixed(engine: Engine, geometry: object, physics: str) -> object:  # noqa: F811
+    """simulate_curves of one mesh-frame geometry (BodyFixed), noise key (1, 0)."""
+    from rsolc.attitude.models import BodyFixed
+    from rsolc.pipeline import simulate_curves
+
+    return simulate_curves(
+        engine.model,
+        engine.telescope,
+        engine.site,
+        geometry,  # type: ignore[arg-type]
+        [BodyFixed()],
+        seed=1,
+        effects=parse_effects(physics),
+    )
+
+
 def test_twilight_sky_raises_the_background_as_the_twin_computes(engine: Engine) -> None:  # noqa: F811
     from rsolc import _core
     from rsolc.attitude.maneuvers import Maneuver, to_mesh_frame
-    from rsolc.attitude.models import BodyFixed
     from rsolc.geometry.synthetic import overhead_pass
-    from rsolc.pipeline import Geometry, simulate_curves
+    from rsolc.pipeline import Geometry
 
     g = overhead_pass(altitude_km=600.0, max_elevation_deg=50.0)
     m, axis, r0 = Maneuver("tumbling", omega0_deg_s=8.0), np.array([0.0, 0.0, 1.0]), np.eye(3)
@@ -215,15 +233,7 @@ def test_twilight_sky_raises_the_background_as_the_twin_computes(engine: Engine)
     )
 
     def run(physics: str) -> object:
-        return simulate_curves(
-            engine.model,
-            engine.telescope,
-            engine.site,
-            geometry,
-            [BodyFixed()],
-            seed=1,
-            effects=parse_effects(physics),
-        ).signal
+        return _body_fixed(engine, geometry, physics).signal
 
     off, on = run(""), run("twilight_sky:scale=2")
     tel, atm = _core_dicts(engine)
@@ -241,12 +251,7 @@ def test_twilight_sky_raises_the_background_as_the_twin_computes(engine: Engine)
 
 
 def test_twilight_sky_scale_zero_changes_nothing(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=3, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 3, cfg, *args)
-    zero = simulate_block(
-        0, 3, dataclasses.replace(cfg, effects=parse_effects("twilight_sky:scale=0")), *args
-    )
+    plain, zero = _with_and_without(engine, 3, "twilight_sky:scale=0")
     for key, value in plain.items():
         assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
 
@@ -314,15 +319,7 @@ def test_earth_shadow_starts_the_fade_earlier_and_softer() -> None:
 
 
 def test_earth_shadow_defaults_off_is_bit_identical(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=3, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 3, cfg, *args)
-    zero = simulate_block(
-        0,
-        3,
-        dataclasses.replace(cfg, effects=parse_effects("earth_shadow:h_atm_km=0:grazing_scale=0")),
-        *args,
-    )
+    plain, zero = _with_and_without(engine, 3, "earth_shadow:h_atm_km=0:grazing_scale=0")
     for key, value in plain.items():
         assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
 
@@ -386,19 +383,9 @@ def _earthshine_geometry(seed: int, n: int) -> tuple[object, np.ndarray, np.ndar
 
 
 def test_earthshine_is_within_two_percent_of_the_fine_integral(engine: Engine) -> None:  # noqa: F811
-    from rsolc.attitude.models import BodyFixed
-    from rsolc.pipeline import simulate_curves
 
     geometry, pos, sun, obs = _earthshine_geometry(seed=5, n=40)
-    lc = simulate_curves(
-        engine.model,
-        engine.telescope,
-        engine.site,
-        geometry,
-        [BodyFixed()],
-        seed=1,
-        effects=parse_effects("earthshine:albedo=0.3"),
-    )
+    lc = _body_fixed(engine, geometry, "earthshine:albedo=0.3")
     got = lc.reflection.secondary_intensity[0]
     m = engine.model
     twin = reference.earthshine_intensity(
@@ -411,23 +398,12 @@ def test_earthshine_is_within_two_percent_of_the_fine_integral(engine: Engine) -
 
 
 def test_earthshine_lights_a_satellite_in_the_umbra(engine: Engine) -> None:  # noqa: F811
-    from rsolc.attitude.models import BodyFixed
-    from rsolc.pipeline import simulate_curves
 
     geometry, *_ = _earthshine_geometry(seed=6, n=20)
     dark = dataclasses.replace(geometry, illumination=np.zeros((1, 20)))
 
     def mean(physics: str, g: object) -> np.ndarray:
-        lc = simulate_curves(
-            engine.model,
-            engine.telescope,
-            engine.site,
-            g,
-            [BodyFixed()],
-            seed=1,
-            effects=parse_effects(physics),
-        )
-        return lc.signal.mean[0]
+        return _body_fixed(engine, g, physics).signal.mean[0]
 
     assert np.all(mean("", dark) == 0.0)
     lit_earth = mean("earthshine", dark)
@@ -438,10 +414,7 @@ def test_earthshine_lights_a_satellite_in_the_umbra(engine: Engine) -> None:  # 
 
 
 def test_earthshine_on_simulated_passes(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=3, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 3, cfg, *args)
-    lit = simulate_block(0, 3, dataclasses.replace(cfg, effects=parse_effects("earthshine")), *args)
+    plain, lit = _with_and_without(engine, 3, "earthshine")
     e0, e1 = plain["series/electrons"], lit["series/electrons"]
     assert np.all(e1 >= e0) and np.any(e1 > e0)
 
@@ -510,10 +483,7 @@ def test_saturation_loss_matches_its_pixel_grid_twin(
 
 def test_saturation_leaves_faint_curves_bit_identical(engine: Engine) -> None:  # noqa: F811
     # The shipped CubeSat's peak pixels stay far below a third of the full well.
-    cfg = SimulationConfig(n_curves=3, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 3, cfg, *args)
-    sat = simulate_block(0, 3, dataclasses.replace(cfg, effects=parse_effects("saturation")), *args)
+    plain, sat = _with_and_without(engine, 3, "saturation")
     for key, value in plain.items():
         assert np.array_equal(value, sat[key], equal_nan=value.dtype.kind == "f"), key
 
@@ -653,12 +623,7 @@ def test_npa_with_a_spherical_tensor_is_fixed_axis_rotation() -> None:
 
 
 def test_npa_tumbling_changes_only_tumbling_curves(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=12, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 12, cfg, *args)
-    npa = simulate_block(
-        0, 12, dataclasses.replace(cfg, effects=parse_effects("npa_tumbling")), *args
-    )
+    plain, npa = _with_and_without(engine, 12, "npa_tumbling")
     tumbling = plain["meta/kind"] == "tumbling"
     assert tumbling.any() and not tumbling.all()
     e0, e1 = plain["series/electrons"], npa["series/electrons"]
@@ -763,12 +728,7 @@ def test_self_shadowing_agrees_with_the_ray_traced_twin(tmp_path: object) -> Non
 
 
 def test_self_shadowing_only_removes_light_on_simulated_passes(engine: Engine) -> None:  # noqa: F811
-    cfg = SimulationConfig(n_curves=4, seed=4)
-    args = (engine.catalog, engine.model, engine.telescope, engine.site)
-    plain = simulate_block(0, 4, cfg, *args)
-    shadow = simulate_block(
-        0, 4, dataclasses.replace(cfg, effects=parse_effects("self_shadowing")), *args
-    )
+    plain, shadow = _with_and_without(engine, 4, "self_shadowing")
     area0 = sum(v for k, v in plain.items() if k.startswith("series/area_"))
     area1 = sum(v for k, v in shadow.items() if k.startswith("series/area_"))
     assert np.all(area1 <= area0 * (1 + 1e-6) + 1e-9)

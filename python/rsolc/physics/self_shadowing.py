@@ -68,24 +68,16 @@ class _Masks:
         self._cache: dict[tuple[int, bytes], NDArray[np.uint8]] = {}
 
     def get(self, model: Any, threads: int = 0) -> NDArray[np.uint8]:
-        corners = model.corners
-        if corners is None:
-            raise InputError(
-                "effect self_shadowing needs the mesh's triangles (a model loaded from a mesh file)"
-            )
         import hashlib
 
+        corners = getattr(model, "corners", None)
+        if corners is None:
+            check_closed(model)  # raises: no triangles
         key = (GRID_N, hashlib.sha256(np.ascontiguousarray(corners).tobytes()).digest())
         with self._lock:
             if key in self._cache:
                 return self._cache[key]
-        holes = open_edges(corners)
-        if holes:
-            raise InputError(
-                f"effect self_shadowing needs a closed surface: mesh {model.name!r} has "
-                f"{holes} edges not shared by two triangles (ray casting through the holes "
-                "would see inside)"
-            )
+        check_closed(model)  # once per mesh: the cached masks are of a closed one
         masks = _core.visibility_masks(
             np.ascontiguousarray(corners), np.ascontiguousarray(model.normals), GRID_N, threads
         )
