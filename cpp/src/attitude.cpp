@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "rsolc/parallel.hpp"
+
 namespace rsolc {
 
 namespace {
@@ -126,6 +128,35 @@ void rotate_to_mesh_frame(const Vec3& axis, const Mat3& initial, const double* a
     out[3 * i + 1] = w.y();
     out[3 * i + 2] = w.z();
   }
+}
+
+void rotate_pairs_to_mesh_frame(const double* axes, const double* initials, const double* angles,
+                                const double* a, const double* b, std::size_t n_sets, std::size_t n,
+                                double* out_a, double* out_b, int threads) {
+  parallel_for(
+      n_sets, threads,
+      [&](std::size_t begin, std::size_t end) {
+        for (std::size_t s = begin; s < end; ++s) {
+          const Vec3 axis(axes[3 * s], axes[3 * s + 1], axes[3 * s + 2]);
+          Mat3 init;
+          for (int row = 0; row < 3; ++row)
+            for (int col = 0; col < 3; ++col) init(row, col) = initials[9 * s + 3 * row + col];
+          const double* ang = angles + s * n;
+          const std::size_t off = 3 * n * s;
+          for (std::size_t i = 0; i < n; ++i) {
+            const Mat3 r = rodrigues(axis, ang[i]) * init;
+            const Vec3 va(a[off + 3 * i], a[off + 3 * i + 1], a[off + 3 * i + 2]);
+            const Vec3 vb(b[off + 3 * i], b[off + 3 * i + 1], b[off + 3 * i + 2]);
+            const Vec3 wa = r.transpose() * va;
+            const Vec3 wb = r.transpose() * vb;
+            for (int c = 0; c < 3; ++c) {
+              out_a[off + 3 * i + c] = wa[c];
+              out_b[off + 3 * i + c] = wb[c];
+            }
+          }
+        }
+      },
+      1);
 }
 
 }  // namespace rsolc

@@ -74,6 +74,32 @@ void bind_attitude(py::module_& m) {
         return out;
       },
       py::arg("axis"), py::arg("initial"), py::arg("angle"), py::arg("vectors"));
+
+  m.def(
+      "rotate_pairs_to_mesh_frame",
+      [](const py::object& axes, const py::object& initials, const py::object& angles,
+         const py::object& a, const py::object& b, int threads) {
+        auto ax = array_arg<double>(axes, "axes", {-1, 3}, "(P, 3)");
+        const py::ssize_t p = ax.shape(0);
+        auto r0 = array_arg<double>(initials, "initials", {p, 3, 3}, "(P, 3, 3) like axes");
+        auto ang = array_arg<double>(angles, "angles", {p, -1}, "(P, T) like axes");
+        const py::ssize_t n = ang.shape(1);
+        auto va = array_arg<double>(a, "a", {p, n, 3}, "(P, T, 3) like angles");
+        auto vb = array_arg<double>(b, "b", {p, n, 3}, "(P, T, 3) like angles");
+        auto out_a = empty<double>({p, n, 3});
+        auto out_b = empty<double>({p, n, 3});
+        const double *axp = ax.data(), *rp = r0.data(), *angp = ang.data(), *ap = va.data(),
+                     *bp = vb.data();
+        double *oa = out_a.mutable_data(), *ob = out_b.mutable_data();
+        {
+          py::gil_scoped_release release;
+          rsolc::rotate_pairs_to_mesh_frame(axp, rp, angp, ap, bp, static_cast<std::size_t>(p),
+                                            static_cast<std::size_t>(n), oa, ob, threads);
+        }
+        return py::make_tuple(out_a, out_b);
+      },
+      py::arg("axes"), py::arg("initials"), py::arg("angles"), py::arg("a"), py::arg("b"),
+      py::arg("threads") = 0);
 }
 
 }  // namespace rsolc_py

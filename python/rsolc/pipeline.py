@@ -34,7 +34,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rsolc import _core
-from rsolc.attitude.models import AttitudeModel, BodyFixed
+from rsolc.attitude.models import AttitudeModel, BodyFixed, FixedAxisAttitude
 from rsolc.errors import InputError
 from rsolc.noise.counts import digital_counts
 from rsolc.physics.registry import STAGES, Effect, EffectSetting, get_effect
@@ -198,6 +198,20 @@ def to_body_frame(geometry: Geometry, attitudes: Sequence[AttitudeModel]) -> Bod
     n_c, n_t = geometry.shape
     if len(attitudes) != n_c:
         raise InputError(f"need one attitude model per curve: {n_c} curves, {len(attitudes)}")
+    if n_c > 1 and all(type(a) is FixedAxisAttitude for a in attitudes):
+        # Many fixed-axis curves (a dataset block, a fit's swarm): one engine call,
+        # each sample's matrix shared by the Sun and the observer; bit for bit the
+        # per-curve result.
+        fixed = [a for a in attitudes if isinstance(a, FixedAxisAttitude)]
+        angles = np.stack([a.maneuver.rate_and_angle(geometry.times_s)[1] for a in fixed])
+        sun_b, obs_b = _core.rotate_pairs_to_mesh_frame(
+            np.ascontiguousarray([a.axis for a in fixed], dtype=np.float64),
+            np.ascontiguousarray([a.initial for a in fixed], dtype=np.float64),
+            np.ascontiguousarray(angles),
+            np.ascontiguousarray(geometry.sun, dtype=np.float64),
+            np.ascontiguousarray(geometry.observer, dtype=np.float64),
+        )
+        return BodyDirections(sun_b, obs_b)
     sun = np.empty((n_c, n_t, 3))
     obs = np.empty((n_c, n_t, 3))
     for c, att in enumerate(attitudes):

@@ -745,3 +745,32 @@ def test_self_shadowing_refuses_open_meshes_and_bare_models(tmp_path: object) ->
     bare = dataclasses.replace(sheet, corners=None)
     with pytest.raises(InputError, match="needs the mesh's triangles"):
         shadowed_reflection(bare, d, d)
+
+
+def test_batched_fixed_axis_rotation_is_bit_for_bit_the_per_curve_one() -> None:
+    from rsolc.attitude.maneuvers import Maneuver, random_axis, random_rotation
+    from rsolc.attitude.models import FixedAxisAttitude
+    from rsolc.pipeline import Geometry, to_body_frame
+
+    rng = np.random.default_rng(21)
+    n_c, n_t = 5, 300
+    t = np.arange(n_t) / 10.0
+    sun = rng.normal(size=(n_c, n_t, 3))
+    obs = rng.normal(size=(n_c, n_t, 3))
+    sun /= np.linalg.norm(sun, axis=-1, keepdims=True)
+    obs /= np.linalg.norm(obs, axis=-1, keepdims=True)
+    kinds = [
+        Maneuver("tumbling", omega0_deg_s=12.0),
+        Maneuver("inactive"),
+        Maneuver("stabilizing_damped", omega0_deg_s=9.0, half_life_s=40.0, period_s=30.0),
+        Maneuver("accelerating_constant", omega0_deg_s=20.0, alpha_deg_s2=0.2),
+        Maneuver("stabilizing_constant", omega0_deg_s=5.0, alpha_deg_s2=0.1),
+    ]
+    atts = [FixedAxisAttitude(m, random_axis(rng), random_rotation(rng)) for m in kinds]
+    ones = np.ones((n_c, n_t))
+    g = Geometry(t, sun, obs, ones, 0.3 * ones, 0.0 * ones, ones)
+    body = to_body_frame(g, atts)
+    for c, att in enumerate(atts):
+        s, o = att.to_body(t, sun[c], obs[c])
+        np.testing.assert_array_equal(body.sun[c], s)
+        np.testing.assert_array_equal(body.observer[c], o)

@@ -41,4 +41,12 @@ Mat3 rodrigues(const Vec3& axis, double angle);
 void rotate_to_mesh_frame(const Vec3& axis, const Mat3& initial, const double* angle,
                           const double* vectors, std::size_t n, double* out);
 
+// The same for n_sets attitudes of n samples each, two vector series at once
+// (the Sun and the observer share each sample's matrix, computed once):
+// axes n_sets x 3, initials n_sets x 9 (row-major), angles n_sets x n, a and b
+// n_sets x n x 3 (row-major); bit for bit the per-set results.
+void rotate_pairs_to_mesh_frame(const double* axes, const double* initials, const double* angles,
+                                const double* a, const double* b, std::size_t n_sets, std::size_t n,
+                                double* out_a, double* out_b, int threads);
+
 }  // namespace rsolc
