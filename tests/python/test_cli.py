@@ -98,12 +98,16 @@ def test_bad_option_value_exits_2() -> None:
     assert "Traceback" not in out.stderr
 
 
+@pytest.fixture
+def shared_pass_cache(job: JobInputs, monkeypatch: pytest.MonkeyPatch) -> None:  # noqa: F811
+    """Commands run here find the session's pass catalogue in their cache."""
+    monkeypatch.setenv("RSOLC_CACHE_DIR", str(Path(job.passes).parent))
+
+
 def test_plot_effect_writes_the_figure_and_reports_delta_chi2(
     tmp_path: Path,
-    job: JobInputs,  # noqa: F811 - the session fixture: its pass cache is reused
-    monkeypatch: pytest.MonkeyPatch,
+    shared_pass_cache: None,
 ) -> None:
-    monkeypatch.setenv("RSOLC_CACHE_DIR", str(Path(job.passes).parent))
     out = tmp_path / "fx.png"
     r = run("plot", "effect", "time_offset:offset_s=0.2", "--index", "1", "-o", str(out), "--json")
     assert r.returncode == 0, r.stderr
@@ -118,10 +122,8 @@ def test_plot_effect_writes_the_figure_and_reports_delta_chi2(
 
 def test_an_effect_that_does_not_apply_is_refused_before_any_work(
     tmp_path: Path,
-    job: JobInputs,  # noqa: F811 - the session fixture: its pass cache is reused
-    monkeypatch: pytest.MonkeyPatch,
+    shared_pass_cache: None,
 ) -> None:
-    monkeypatch.setenv("RSOLC_CACHE_DIR", str(Path(job.passes).parent))
     sheet = tmp_path / "sheet.obj"
     sheet.write_text(
         "v 0 0 0\nv 0.1 0 0\nv 0.1 0.1 0\nv 0 0.1 0\nusemtl aluminum\nf 1 2 3\nf 1 3 4\n",

@@ -113,6 +113,12 @@ def test_shift_series_against_its_twin() -> None:
     np.testing.assert_allclose(shift_series(t, line, t - 0.35), 2.0 + 3.0 * (t - 0.35)[None, :])
 
 
+def assert_same_blocks(a: dict, b: dict) -> None:
+    """Every array of two simulate_block results equal, bit for bit (NaN = NaN)."""
+    for key, value in a.items():
+        assert np.array_equal(value, b[key], equal_nan=value.dtype.kind == "f"), key
+
+
 def _with_and_without(engine: Engine, n: int, physics: str) -> tuple[dict, dict]:  # noqa: F811
     """Curves 0 .. n-1 of seed 4 on the engine's passes, without and with ``physics``."""
     cfg = SimulationConfig(n_curves=n, seed=4)
@@ -123,8 +129,7 @@ def _with_and_without(engine: Engine, n: int, physics: str) -> tuple[dict, dict]
 
 def test_time_offset_zero_is_bit_identical(engine: Engine) -> None:  # noqa: F811
     plain, zero = _with_and_without(engine, 3, "time_offset")
-    for key, value in plain.items():
-        assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
+    assert_same_blocks(plain, zero)
 
 
 @pytest.mark.parametrize("k", [1, 3])
@@ -252,8 +257,7 @@ def test_twilight_sky_raises_the_background_as_the_twin_computes(engine: Engine)
 
 def test_twilight_sky_scale_zero_changes_nothing(engine: Engine) -> None:  # noqa: F811
     plain, zero = _with_and_without(engine, 3, "twilight_sky:scale=0")
-    for key, value in plain.items():
-        assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
+    assert_same_blocks(plain, zero)
 
 
 def test_twilight_sky_needs_the_suns_altitude() -> None:
@@ -320,8 +324,7 @@ def test_earth_shadow_starts_the_fade_earlier_and_softer() -> None:
 
 def test_earth_shadow_defaults_off_is_bit_identical(engine: Engine) -> None:  # noqa: F811
     plain, zero = _with_and_without(engine, 3, "earth_shadow:h_atm_km=0:grazing_scale=0")
-    for key, value in plain.items():
-        assert np.array_equal(value, zero[key], equal_nan=value.dtype.kind == "f"), key
+    assert_same_blocks(plain, zero)
 
 
 def test_earth_shadow_needs_the_satellite_position() -> None:
@@ -484,8 +487,7 @@ def test_saturation_loss_matches_its_pixel_grid_twin(
 def test_saturation_leaves_faint_curves_bit_identical(engine: Engine) -> None:  # noqa: F811
     # The shipped CubeSat's peak pixels stay far below a third of the full well.
     plain, sat = _with_and_without(engine, 3, "saturation")
-    for key, value in plain.items():
-        assert np.array_equal(value, sat[key], equal_nan=value.dtype.kind == "f"), key
+    assert_same_blocks(plain, sat)
 
 
 def _bright(physics: str) -> object:

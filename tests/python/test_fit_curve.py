@@ -25,6 +25,7 @@ from rsolc.fit.curve import (
     problem_from_recording,
     profiled_gain,
     rotation_matrix,
+    rotvec_of,
 )
 from rsolc.fit.swarm import SwarmSettings
 from rsolc.paths import data_path
@@ -71,10 +72,7 @@ def test_the_likelihood_peaks_at_the_truth(sample: tuple[object, CurveProblem]) 
     form = FORMS["tumbling"][0]
     cos_t = float(axis[2])
     phi = math.atan2(axis[1], axis[0])
-    # R0 as a rotation vector (from its matrix).
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(r0) - 1) / 2)))
-    w = np.array([r0[2, 1] - r0[1, 2], r0[0, 2] - r0[2, 0], r0[1, 0] - r0[0, 1]])
-    rotvec = w / (2 * math.sin(angle)) * angle
+    rotvec = rotvec_of(r0)
     np.testing.assert_allclose(rotation_matrix(rotvec), r0, atol=1e-9)
     np.testing.assert_allclose(axis_vector(cos_t, phi), axis, atol=1e-12)
     u = np.array([*rotvec, cos_t, phi, man.omega0_deg_s])
@@ -179,11 +177,9 @@ def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
 
     rec, problem = sample
     man, axis, r0 = _truth(rec)
-    angle = math.acos(max(-1.0, min(1.0, (np.trace(r0) - 1) / 2)))
-    w = np.array([r0[2, 1] - r0[1, 2], r0[0, 2] - r0[2, 0], r0[1, 0] - r0[0, 1]])
     x = np.array(
         [
-            *(w / (2 * math.sin(angle)) * angle),
+            *rotvec_of(r0),
             float(axis[2]),
             math.atan2(axis[1], axis[0]),
             man.omega0_deg_s,

@@ -187,6 +187,11 @@ class CurveProblem:
         )
 
     @property
+    def maneuver_duration_s(self) -> float:
+        """The duration a model maneuver is given: the recording's span (≥ 1 s)."""
+        return max(float(self.data.time_s[-1] - self.data.time_s[0]) + 1e-9, 1.0)
+
+    @property
     def full_scale_dn(self) -> float:
         """The ADC's largest count, 2^b − 1."""
         return float(2**self.telescope.adc_bits - 1)
@@ -305,11 +310,10 @@ def _box(form: Form) -> tuple[F64, F64]:
 
 def _costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64:
     """−2 ln L of each search vector (rows); ``gains`` None: profiled."""
-    duration = float(problem.data.time_s[-1] - problem.data.time_s[0]) + 1e-9
     mans, axes, initials = [], [], []
     for u in us:
         r0, axis, values = _unpack(form, u)
-        mans.append(form.maneuver(values, max(duration, 1.0)))
+        mans.append(form.maneuver(values, problem.maneuver_duration_s))
         axes.append(axis)
         initials.append(r0)
     mu, var = problem.expected(mans, np.array(axes), np.array(initials))
@@ -349,7 +353,7 @@ def _initial_positions(
     pos = rng.uniform(lo, hi, size=(particles, lo.size))
     col = first + form.names.index("omega0_deg_s")
     usable = [r for r in rates if lo[col] <= r <= hi[col]]
-    for i in range(min(particles // 2, particles)):
+    for i in range(particles // 2):
         if usable:
             pos[i, col] = usable[i % len(usable)]
     return np.asarray(pos)
@@ -402,7 +406,6 @@ def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArr
     """Swarm stage: each row (cosθ_obs, φ_obs, cosθ_body, φ_body, form params...)
     with R0 = R_k(ψ) Q, Q taking the body axis to the observation-frame axis,
     at N_PHASES phases ψ: the best −2 ln L of each row and its phase index."""
-    duration = float(problem.data.time_s[-1] - problem.data.time_s[0]) + 1e-9
     psi = 2.0 * math.pi * np.arange(N_PHASES) / N_PHASES
     mans, axes, initials = [], [], []
     for u in us:
@@ -410,7 +413,7 @@ def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArr
         k_body = axis_vector(float(u[2]), float(u[3]))
         own = u[4 : 4 + len(form.names)]
         values = [10.0**v if lg else v for v, lg in zip(own, form.log, strict=True)]
-        man = form.maneuver(values, max(duration, 1.0))
+        man = form.maneuver(values, problem.maneuver_duration_s)
         q = _aligning(k_body, k_obs)
         for r in _turn(k_obs, psi):
             mans.append(man)
@@ -528,10 +531,9 @@ def fit_form(
 
 
 def _model_at(problem: CurveProblem, form: Form, u: F64) -> tuple[F64, F64]:
-    duration = float(problem.data.time_s[-1] - problem.data.time_s[0]) + 1e-9
     r0, axis, values = _unpack(form, u)
     return problem.expected(
-        [form.maneuver(values, max(duration, 1.0))], axis[None, :], r0[None, :, :]
+        [form.maneuver(values, problem.maneuver_duration_s)], axis[None, :], r0[None, :, :]
     )
 
 
