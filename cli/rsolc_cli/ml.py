@@ -23,10 +23,11 @@ from rsolc_cli.options import (
 @click.argument("dataset", type=click.Path(dir_okay=False))
 @click.option(
     "--arch",
-    type=click.Choice(["paper", "rsolc"]),
+    type=click.Choice(["paper", "rsolc", "counts"]),
     default="paper",
     show_default=True,
-    help="paper: Sect. 6.3.1 exactly; rsolc: counts + gap mask + geometry channels.",
+    help="paper: Sect. 6.3.1 exactly; rsolc: counts + gap mask + geometry channels; "
+    "counts: the rsolc network on counts + gap mask alone (plain recordings).",
 )
 @click.option(
     "-o",
@@ -93,6 +94,13 @@ from rsolc_cli.options import (
     help="Halve the learning rate after this many epochs without a better "
     "validation loss (0: constant)  [default: paper 0, rsolc 6]",
 )
+@click.option(
+    "--crop-fraction",
+    default=None,
+    type=number(0.0, 1.0),
+    help="Share of training curves cut to a random window of 20 s or more, the rest "
+    "masked, so short recordings look familiar  [default: counts 0.3, others 0]",
+)
 @overwrite_option(help="Replace an existing model.")
 @quiet_option(help="No per-epoch progress.")
 def train(
@@ -110,6 +118,7 @@ def train(
     time_reversal: float | None,
     fresh_noise: bool | None,
     lr_patience: int | None,
+    crop_fraction: float | None,
     overwrite: bool,
     quiet: bool,
 ) -> None:
@@ -119,6 +128,7 @@ def train(
     Example:
       rsolc train data.h5 --arch paper -o models/paper.keras --seed 1
       rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
+      rsolc train data.h5 --arch counts -o models/counts.keras --seed 1
     """
     from rsolc.fileio import check_output
 
@@ -128,7 +138,7 @@ def train(
     import dataclasses
 
     from rsolc.ml.architectures import default_hyper
-    from rsolc.ml.training import export_model
+    from rsolc.ml.training import attach_reference, export_model
     from rsolc.ml.training import train as run_train
 
     base = default_hyper(arch)
@@ -144,6 +154,7 @@ def train(
         time_reversal=base.time_reversal if time_reversal is None else time_reversal,
         fresh_noise=base.fresh_noise if fresh_noise is None else fresh_noise,
         lr_patience=base.lr_patience if lr_patience is None else lr_patience,
+        crop_fraction=base.crop_fraction if crop_fraction is None else crop_fraction,
     )
 
     def report(epoch: int, logs: dict[str, float]) -> None:
@@ -160,6 +171,7 @@ def train(
         dataset, output, arch=arch, hyper=hyper, seed=seed, on_epoch=report, overwrite=overwrite
     )
     export_model(output)
+    attach_reference(output, dataset, seed=seed)
     click.echo(
         f"wrote {output} ({result.epochs} epochs, best {result.best_epoch}, "
         f"{result.seconds_per_epoch:.1f} s/epoch, best val_loss {result.best_val_loss:.4f})"
@@ -257,6 +269,14 @@ def evaluate(
         f"{100 * result['accuracy']:.1f} % ({100 * result['with_gaps']['accuracy']:.1f} % "
         f"with {100 * gap_fraction:.0f} % of samples in gaps)"
     )
+    click.echo(
+        "shorter windows: "
+        + ", ".join(
+            f"{k} s {100 * v['accuracy']:.1f} %"
+            for k, v in result["by_length"].items()
+            if v["accuracy"] is not None
+        )
+    )
     names = result["class_order"]
     click.echo(
         "confusion (rows: true, columns: predicted): " + " ".join(f"{n[:5]:>6}" for n in names)
@@ -301,47 +321,125 @@ def _check_evaluation_outputs(model: str, dataset: str, output: str, overwrite: 
     "-m",
     type=click.Path(dir_okay=False),
     default=None,
-    help="A model trained by rsolc train (default: the shipped one).",
+    help="A model trained by rsolc train (default: the shipped ones, chosen by the "
+    "columns each file has).",
+)
+@click.option(
+    "--track",
+    default=None,
+    help="In an MMT file holding several tracks, classify this one (default: every track).",
+)
+@click.option(
+    "--channel",
+    default=None,
+    type=click.IntRange(0, 1000),
+    help="Keep this MMT channel only (default: channels recording one epoch are merged).",
 )
 @json_option()
-def classify(files: tuple[str, ...], model: str | None, as_json: bool) -> None:
+def classify(
+    files: tuple[str, ...], model: str | None, track: str | None, channel: int | None, as_json: bool
+) -> None:
     """Classify recorded light curves: accelerating, inactive, stabilizing, tumbling.
 
-    FILES are plain CSVs (columns time, ISO-8601 UTC or seconds, and counts)
-    or ECSV recordings written by rsolc (which carry the geometry the
-    rsolc network also uses).
+    FILES are plain CSVs (columns time, ISO-8601 UTC or seconds, and counts
+    or mag), ECSV recordings written by rsolc (which carry the geometry the
+    rsolc network also uses) or Mini-MegaTORTORA track files (the native
+    download or NASA CARA's CSV; one result per track). Curves of 20 s to
+    10 minutes at any cadence are resampled to the model's; longer than the
+    model's 120 s window they are classified in overlapping windows and the
+    probabilities averaged. A recording unlike the training curves is
+    classified but flagged, with the reason.
+
+    A file that cannot be read is reported on its own line (in --json as
+    {"file", "error"}) and the others are still classified; the exit status
+    is then 2.
 
     \b
     Example:
       rsolc classify curve.ecsv other.csv --json
+      rsolc classify data/real/mmt_oneweb_tracks.csv --track 18929633
     """
-    import numpy as np
-
-    from rsolc.dataset.recording import read_recording
+    from rsolc.dataset.recording import read_tracks
     from rsolc.ml.classifier import candidate_classifiers, select_classifier
+    from rsolc_cli.main import EXIT_INPUT, describe_error
 
     chosen = candidate_classifiers(model)
+    min_samples = min(c.preprocessing.min_samples for c in chosen)
     rows: list[dict[str, Any]] = []
+    failed = 0
+
+    def failure(f: str, exc: BaseException, track_id: str | None = None) -> None:
+        nonlocal failed
+        status, line = describe_error(exc)
+        if status != EXIT_INPUT:
+            raise exc  # a bug is not a bad file
+        failed += 1
+        row: dict[str, Any] = {"file": f, "error": line.removeprefix("rsolc: error: ")}
+        if track_id is not None:
+            row["track"] = track_id
+        rows.append(row)
+        if not as_json:
+            click.echo(line, err=True)
+
     for f in files:
-        rec = read_recording(f, min_samples=min(c.preprocessing.min_samples for c in chosen))
-        clf = select_classifier(rec, chosen)
-        p = clf.probabilities(clf.prepare_recording(rec))[0]
-        rows.append(
-            {
-                "file": f,
-                "class": clf.class_names[int(np.argmax(p))],
-                "probabilities": {n: float(v) for n, v in zip(clf.class_names, p, strict=True)},
-                "model": str(clf.path),
-            }
-        )
+        try:
+            recs = read_tracks(f, min_samples=min_samples, track=track, channel=channel)
+        except Exception as exc:
+            failure(f, exc)
+            continue
+        for rec in recs:
+            if isinstance(rec, Exception):
+                failure(f, rec)
+                continue
+            track_id = rec.meta.get("track")
+            try:
+                clf = select_classifier(rec, chosen)
+                rows.append(_classified(f, rec, clf))
+            except Exception as exc:
+                failure(f, exc, None if track_id is None else str(track_id))
     if as_json:
         click.echo(json.dumps(rows, indent=2))
+    else:
+        _print_classified(rows, chosen[0].class_names)
+    if failed:
+        raise SystemExit(EXIT_INPUT)
+
+
+def _classified(f: str, rec: Any, clf: Any) -> dict[str, Any]:
+    """classify's result for one recording: class, probabilities, flags."""
+    from rsolc.ml.ood import flags
+    from rsolc.ml.preprocess import MIN_WINDOW_S
+
+    result = clf.classify(rec)
+    pre = clf.preprocessing
+    trained_on_crops = float(clf.meta.get("hyper", {}).get("crop_fraction", 0.0)) > 0.0
+    shortest = MIN_WINDOW_S if trained_on_crops else (pre.length - 1) / pre.rate_hz
+    found = flags(
+        rec, result, clf.meta.get("reference"), rate_hz=pre.rate_hz, shortest_trained_s=shortest
+    )
+    row: dict[str, Any] = {"file": f}
+    if rec.meta.get("track") is not None:
+        row["track"] = str(rec.meta["track"])
+    row.update(result)
+    row["unlike_training"] = bool(found)
+    row["flags"] = found
+    return row
+
+
+def _print_classified(rows: list[dict[str, Any]], names: tuple[str, ...]) -> None:
+    good = [r for r in rows if "error" not in r]
+    if not good:
         return
-    names = chosen[0].class_names
-    click.echo(f"{'file':<40} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in names) + "  model")
-    for r in rows:
+    label = {id(r): r["file"] + (f"#{r['track']}" if "track" in r else "") for r in good}
+    width = max(40, *(len(v) + 1 for v in label.values()))
+    click.echo(
+        f"{'file':<{width}} {'class':<13}" + "".join(f"{n[:12]:>13}" for n in names) + "  model"
+    )
+    for r in good:
         click.echo(
-            f"{r['file']:<40} {r['class']:<13}"
-            + "".join(f"{r['probabilities'][n]:>13.3f}" for n in names)
+            f"{label[id(r)]:<{width}} {r['class']:<13}"
+            + "".join(f"{r['probabilities'].get(n, float('nan')):>13.3f}" for n in names)
             + f"  {Path(r['model']).name}"
         )
+        for fl in r["flags"]:
+            click.echo(f"{'':<{width}}   ! unlike the training data: {fl['flag']}: {fl['reason']}")

@@ -236,7 +236,7 @@ BAD_CSV = {
         "time,count\n0,1\n1,2\n",
         2,
         1,
-        "missing column 'counts'; found columns: 'time', 'count'",
+        "missing column 'counts' (or 'mag'); found columns: 'time', 'count'",
     ),
     "non-numeric counts": ("time,counts\n0,1\n1,2\n2,  abc\n", 2, 4, "counts: expected a number"),
     "duplicated time": (

@@ -39,6 +39,10 @@ RECORDING_VERSION = 1
 
 #: Columns of a plain CSV recording (other columns are ignored).
 CSV_COLUMNS = ("time", "counts")
+#: The brightness columns of a plain CSV, in order of preference (``mag``: magnitudes).
+BRIGHTNESS_COLUMNS = ("counts", "mag")
+#: Optional per-sample columns of a plain CSV, kept as series.
+OPTIONAL_CSV_COLUMNS = ("counts_err", "mag_err", "range_km", "phase_angle_deg")
 
 #: Largest magnitude of a count accepted (a 32-bit ADC gives at most 4.3e9).
 MAX_COUNTS = 1e15
@@ -287,21 +291,36 @@ def write_recording(
 # --------------------------------------------------------------------------- reading
 
 
-def read_recording(path: str | Path, *, min_samples: int = 2) -> Recording:
-    """Read a curve: an ECSV written by :func:`write_recording` or a plain CSV.
+def read_recording(
+    path: str | Path,
+    *,
+    min_samples: int = 2,
+    track: str | None = None,
+    channel: int | None = None,
+) -> Recording:
+    """Read one curve: an ECSV written by :func:`write_recording`, a plain CSV
+    or one track of an MMT file.
 
     Parameters
     ----------
     path : str or Path
         An ECSV (first line ``# %ECSV ...``) with columns ``time_s`` and
-        ``counts``, or a CSV whose header (the first line that is neither
-        blank nor a ``#`` comment) names the columns ``time`` and ``counts``.
-        In a CSV, ``time`` is either seconds (numbers) or ISO-8601 UTC
-        timestamps (converted to seconds since the first sample; a naive
-        timestamp is UTC, a trailing ``Z`` or an offset is honoured); an
-        empty ``counts`` cell (or ``nan``) is a gap. Other columns are ignored.
+        ``counts``; a CSV whose header (the first line that is neither blank
+        nor a ``#`` comment) names the columns ``time`` and ``counts`` (or
+        ``mag``, magnitudes; optional ``counts_err``, ``mag_err``,
+        ``range_km``, ``phase_angle_deg``); or a Mini-MegaTORTORA track file
+        (native or CARA's CSV; :mod:`rsolc.dataset.photometry`). In a CSV,
+        ``time`` is either seconds (numbers) or ISO-8601 UTC timestamps
+        (converted to seconds since the first sample; a naive timestamp is
+        UTC, a trailing ``Z`` or an offset is honoured); an empty ``counts``
+        cell (or ``nan``), or a magnitude of 50 or more (99.999), is a gap.
+        Other columns are ignored.
     min_samples : int
         The fewest samples with counts (not NaN) that are accepted.
+    track : str, optional
+        The track to read from a file holding several (required there).
+    channel : int, optional
+        Keep this MMT channel only (default: channels at one epoch merged).
 
     Returns
     -------
@@ -312,27 +331,98 @@ def read_recording(path: str | Path, *, min_samples: int = 2) -> Recording:
     InputError
         A missing file or column, a value that is not a number (line and
         column), times not strictly increasing (the line), counts all NaN,
-        fewer than ``min_samples`` samples with counts.
+        fewer than ``min_samples`` samples with counts, several tracks and
+        no ``track``.
+    """
+    results = read_tracks(path, min_samples=min_samples, track=track, channel=channel)
+    if len(results) > 1:
+        ids = ", ".join(str(r.meta.get("track")) for r in results[:10] if isinstance(r, Recording))
+        raise InputError(
+            f"the file holds {len(results)} tracks ({ids}{', ...' if len(results) > 10 else ''}); "
+            "pass --track ID",
+            path=Path(path),
+        )
+    rec = results[0]
+    if isinstance(rec, InputError):
+        raise rec
+    return rec
+
+
+def read_tracks(
+    path: str | Path,
+    *,
+    min_samples: int = 2,
+    track: str | None = None,
+    channel: int | None = None,
+) -> list[Recording | InputError]:
+    """Every curve in a file: one for an ECSV or plain CSV, one per track of an
+    MMT file (native or CARA's CSV), in the order the tracks first appear.
+
+    Parameters are those of :func:`read_recording`. A file that cannot be read
+    raises :class:`~rsolc.errors.InputError`; a track of a multi-track file
+    that fails the checks every recording passes is returned as its error
+    (so the other tracks can still be used).
     """
     p = Path(path)
     if not p.exists():
         raise InputError("recording not found", path=p)
     text = read_text(p, LIMITS["recording"], what="recording", bom=True)
-    raw_times: list[str] | None = None
     if text.lstrip().startswith("# %ECSV"):
+        _no_tracks(p, track, channel)
         rec = _read_ecsv(p, text)
         lines = _ecsv_data_lines(text)
+        _check(rec, p, min_samples, _line_lookup(lines), None)
+        return [rec]
+    from rsolc.dataset import photometry
+
+    tracks = None
+    rows = text.splitlines()
+    if photometry.is_mmt_native(text):
+        tracks = photometry.read_mmt_native(p, text)
     else:
-        rec, lines, raw_times = _read_csv(p, text)
+        header_at, names = _header_names(p, rows)
+        if photometry.is_cara_csv(names):
+            tracks = photometry.read_cara_csv(p, rows, header_at, names)
+    if tracks is None:
+        _no_tracks(p, track, channel)
+        rec, numbers, raw_times = _read_csv(p, text, rows)
+        _check(
+            rec,
+            p,
+            min_samples,
+            _line_lookup(numbers),
+            lambda i: repr(raw_times[i]),
+        )
+        return [rec]
+    out: list[Recording | InputError] = []
+    for rec, numbers in photometry.track_recordings(p, tracks, track=track, channel=channel):
+        try:
+            _check(rec, p, min_samples, _line_lookup(numbers), None)
+            out.append(rec)
+        except InputError as exc:
+            if len(tracks) == 1 or track is not None:
+                raise
+            out.append(
+                InputError(
+                    f"track {rec.meta['track']}: {exc.message}",
+                    path=p,
+                    line=exc.line,
+                    column=exc.column,
+                )
+            )
+    return out
 
-    def line_of(i: int) -> int | None:
-        return lines[i] if i < len(lines) else None
 
-    def time_text(i: int) -> str:
-        return repr(raw_times[i]) if raw_times is not None else f"{rec.time_s[i]:.10g} s"
+def _line_lookup(numbers: list[int]) -> Callable[[int], int | None]:
+    """Sample index to its line in the file (None past the end)."""
+    return lambda i: numbers[i] if i < len(numbers) else None
 
-    _check(rec, p, min_samples, line_of, time_text)
-    return rec
+
+def _no_tracks(path: Path, track: str | None, channel: int | None) -> None:
+    """Refuse --track or --channel for a file that holds one curve."""
+    if track is not None or channel is not None:
+        what = "--track" if track is not None else "--channel"
+        raise InputError(f"{what} applies to MMT track files; this file holds one curve", path=path)
 
 
 def _check(
@@ -340,9 +430,15 @@ def _check(
     path: Path,
     min_samples: int,
     line_of: Callable[[int], int | None],
-    time_text: Callable[[int], str],
+    time_text: Callable[[int], str] | None,
 ) -> None:
-    """The checks every recording passes, whatever its format."""
+    """The checks every recording passes, whatever its format (``time_text``:
+    a sample's time as written; default its seconds)."""
+    if time_text is None:
+
+        def time_text(i: int) -> str:
+            return f"{rec.time_s[i]:.10g} s"
+
     if rec.time_s.size == 0:
         raise InputError("no samples", path=path)
     _check_times(rec.time_s, path, line_of, time_text)
@@ -650,30 +746,38 @@ def parse_utc(text: str) -> datetime:
     return dt.astimezone(timezone.utc)
 
 
-def _csv_header(path: Path, lines: list[str]) -> tuple[int, list[str]]:
-    """The index of the header line (the first not blank nor a comment) and its
-    column names, which must hold every CSV_COLUMNS once."""
+def _header_names(path: Path, lines: list[str]) -> tuple[int, list[str]]:
+    """The index of a CSV's header line (the first not blank nor a comment) and its names."""
     header_at = next(
         (i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")),
         None,
     )
     if header_at is None:
         raise InputError(
-            "empty file: expected a CSV header with the columns time and counts "
-            "(or an ECSV starting with '# %ECSV')",
+            "empty file: expected a CSV header with the columns time and counts (or mag), "
+            "an ECSV starting with '# %ECSV' or an MMT track",
             path=path,
         )
-    names = [name for name, _ in _fields(lines[header_at])]
+    return header_at, [name for name, _ in _fields(lines[header_at])]
+
+
+def _csv_header(path: Path, lines: list[str]) -> tuple[int, list[str]]:
+    """The index of the header line and its column names, which must hold
+    ``time`` and one brightness column (``counts`` or ``mag``), each once."""
+    header_at, names = _header_names(path, lines)
     header_line = header_at + 1
-    missing = [c for c in CSV_COLUMNS if c not in names]
+    missing = [c for c in ("time",) if c not in names]
+    if not any(b in names for b in BRIGHTNESS_COLUMNS):
+        missing.append("counts")
     if missing:
         found = ", ".join(repr(n) for n in names)
+        also = " (or 'mag')" if "counts" in missing else ""
         raise InputError(
-            f"missing {_names(missing)}; found columns: {found}",
+            f"missing {_names(missing)}{also}; found columns: {found}",
             path=path,
             line=header_line,
         )
-    for c in CSV_COLUMNS:
+    for c in ("time", *BRIGHTNESS_COLUMNS, *OPTIONAL_CSV_COLUMNS):
         if names.count(c) > 1:
             raise InputError(
                 f"column {c!r} appears twice in the header", path=path, line=header_line
@@ -681,15 +785,37 @@ def _csv_header(path: Path, lines: list[str]) -> tuple[int, list[str]]:
     return header_at, names
 
 
-def _read_csv(path: Path, text: str) -> tuple[Recording, list[int], list[str]]:
+def _read_csv(
+    path: Path, text: str, lines: list[str] | None = None
+) -> tuple[Recording, list[int], list[str]]:
     """The recording, the line number of each sample and its time as written."""
-    lines = text.splitlines()
+    lines = text.splitlines() if lines is None else lines
     header_at, names = _csv_header(path, lines)
-    header_line = header_at + 1
-    i_time, i_counts = names.index("time"), names.index("counts")
+    # counts if given, else magnitudes (converted to a relative flux).
+    bright = "counts" if "counts" in names else "mag"
+    wanted = [bright, *(c for c in OPTIONAL_CSV_COLUMNS if c in names)]
+    raw_times, values, numbers = _csv_rows(path, lines, header_at, names, wanted)
+    time_s, t0_unix = _parse_times(raw_times, numbers, path, names.index("time"), lines)
+    meta: dict[str, Any] = {}
+    if t0_unix is not None:
+        meta["t0_unix"] = t0_unix
+    counts, series, units = _brightness({c: np.array(v) for c, v in values.items()}, meta)
+    rec = Recording(
+        time_s=time_s, counts=counts, series=series, meta=meta, source=path, units=units
+    )
+    return rec, numbers, raw_times
 
+
+def _csv_rows(
+    path: Path, lines: list[str], header_at: int, names: list[str], wanted: list[str]
+) -> tuple[list[str], dict[str, list[float]], list[int]]:
+    """Each data row's time as written, the ``wanted`` columns' values, its line."""
+    from rsolc.dataset.photometry import parse_magnitude
+
+    i_time = names.index("time")
+    at = {c: names.index(c) for c in wanted}
     raw_times: list[str] = []
-    counts: list[float] = []
+    values: dict[str, list[float]] = {c: [] for c in wanted}
     numbers: list[int] = []
     for k in range(header_at + 1, len(lines)):
         line_text = lines[k]
@@ -707,36 +833,58 @@ def _read_csv(path: Path, text: str) -> tuple[Recording, list[int], list[str]]:
         t_raw, t_col = fields[i_time]
         if not t_raw:
             raise InputError("time is empty", path=path, line=number, column=t_col)
-        c_raw, c_col = fields[i_counts]
-        if not c_raw or c_raw.lower() == "nan":
-            value = math.nan
-        else:
-            try:
-                value = float(c_raw)
-            except ValueError:
-                raise InputError(
-                    f"counts: expected a number (or an empty cell for a gap), got {c_raw!r}",
-                    path=path,
-                    line=number,
-                    column=c_col,
-                ) from None
+        for c in wanted:
+            raw, col = fields[at[c]]
+            if c == "mag":
+                values[c].append(parse_magnitude(raw, path, number, col, c))
+            elif not raw or raw.lower() == "nan":
+                values[c].append(math.nan)
+            else:
+                try:
+                    values[c].append(float(raw))
+                except ValueError:
+                    raise InputError(
+                        f"{c}: expected a number (or an empty cell for a gap), got {raw!r}",
+                        path=path,
+                        line=number,
+                        column=col,
+                    ) from None
         raw_times.append(t_raw)
-        counts.append(value)
         numbers.append(number)
     if not raw_times:
-        raise InputError("no samples after the header", path=path, line=header_line)
-    time_s, t0_unix = _parse_times(raw_times, numbers, path, names.index("time"), lines)
-    meta: dict[str, Any] = {}
-    if t0_unix is not None:
-        meta["t0_unix"] = t0_unix
-    rec = Recording(
-        time_s=time_s,
-        counts=np.array(counts, dtype=np.float64),
-        meta=meta,
-        source=path,
-        units={"time_s": "s"},
+        raise InputError("no samples after the header", path=path, line=header_at + 1)
+    return raw_times, values, numbers
+
+
+def _brightness(
+    arrays: dict[str, F64], meta: dict[str, Any]
+) -> tuple[F64, dict[str, F64], dict[str, str]]:
+    """Counts, series and units of a plain CSV's columns; magnitudes become a
+    relative flux (rsolc.dataset.photometry), noted in ``meta``."""
+    from rsolc.dataset.photometry import (
+        MAG_ZERO_POINT,
+        magnitude_error_to_counts,
+        magnitude_to_counts,
     )
-    return rec, numbers, raw_times
+
+    series: dict[str, F64] = {}
+    units = {"time_s": "s"}
+    if "counts" in arrays:
+        counts = arrays["counts"]
+        if "counts_err" in arrays:
+            series["counts_err"] = arrays["counts_err"]
+    else:
+        counts = magnitude_to_counts(arrays["mag"])
+        series["magnitude"] = arrays["mag"]
+        units["magnitude"] = "mag"
+        meta.update(counts_from="magnitude", mag_zero_point=MAG_ZERO_POINT)
+        if "mag_err" in arrays:
+            series["magnitude_err"] = arrays["mag_err"]
+            series["counts_err"] = magnitude_error_to_counts(arrays["mag"], arrays["mag_err"])
+    for c in ("range_km", "phase_angle_deg"):
+        if c in arrays:
+            series[c] = arrays[c]
+    return counts, series, units
 
 
 def _parse_times(
@@ -856,5 +1004,6 @@ __all__ = [
     "column_unit",
     "parse_utc",
     "read_recording",
+    "read_tracks",
     "write_recording",
 ]

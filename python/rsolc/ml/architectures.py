@@ -16,6 +16,11 @@ batch normalisation, ReLU and max-pooling by 2 (the last block's receptive
 field, about 150 s, spans the whole window, so a feature can compare how
 fast the curve varies early with how fast it varies late), then global
 average pooling and a small dense head.
+
+``counts``: the ``rsolc`` network on the counts and the gap mask alone, for
+what an observer has — a plain time series, no TLE or site. It is trained
+also on curves cut to random windows of 20 s and more (the rest masked), so
+that short real tracks look like something it has seen (docs/physics.md §11).
 """
 
 from __future__ import annotations
@@ -24,7 +29,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
-ARCHITECTURES = ("paper", "rsolc")
+ARCHITECTURES = ("paper", "rsolc", "counts")
 
 
 @dataclass(frozen=True)
@@ -45,6 +50,9 @@ class Hyper:
     # better validation loss (0: constant rate, as the paper).
     lr_patience: int = 0
     lr_factor: float = 0.5
+    # Share of training curves cut to a random window of at least
+    # rsolc.ml.preprocess.MIN_WINDOW_S (moved to the start, the rest masked).
+    crop_fraction: float = 0.0
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
@@ -57,7 +65,7 @@ def build_model(arch: str, length: int, channels: int, n_classes: int, hyper: Hy
 
     if arch == "paper":
         model = _paper(keras, length, channels, n_classes, hyper)
-    elif arch == "rsolc":
+    elif arch in ("rsolc", "counts"):
         model = _rsolc(keras, length, channels, n_classes, hyper)
     else:
         from rsolc.errors import InputError
@@ -127,6 +135,13 @@ def _rsolc(keras: Any, length: int, channels: int, n_classes: int, h: Hyper) -> 
 ARCH_DEFAULTS: dict[str, dict[str, Any]] = {
     "paper": {"time_reversal": 0.0, "fresh_noise": False, "lr_patience": 0, "patience": 45},
     "rsolc": {"time_reversal": 0.5, "fresh_noise": True, "lr_patience": 6, "patience": 20},
+    "counts": {
+        "time_reversal": 0.5,
+        "fresh_noise": True,
+        "lr_patience": 6,
+        "patience": 20,
+        "crop_fraction": 0.3,
+    },
 }
 
 
@@ -139,4 +154,5 @@ def default_hyper(arch: str) -> Hyper:
 ARCH_CHANNELS = {
     "paper": ("counts",),
     "rsolc": ("counts", "mask", "elevation", "log_range", "phase_angle", "log_snr"),
+    "counts": ("counts", "mask"),
 }

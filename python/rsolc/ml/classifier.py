@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from rsolc import paths
 from rsolc.errors import InputError
-from rsolc.ml.preprocess import Preprocessing, prepare, resample
+from rsolc.ml.preprocess import MIN_WINDOW_S, Preprocessing, prepare, resample
 from rsolc.reading import load_json
 
 if TYPE_CHECKING:
@@ -35,10 +35,13 @@ F64 = NDArray[np.float64]
 MAX_CLASSES = 64
 MAX_LENGTH = 1_000_000
 MAX_RATE_HZ = 1e4
-#: A recording whose median sample interval is more than this many of the
-#: model's intervals (1 / rate_hz) is refused: it is not the curve the model
-#: was trained on, only an interpolation of a few points.
-MAX_STEP_FACTOR = 4.0
+#: A recording whose median sample interval is longer than this, seconds, is
+#: refused: a 30 deg/s rotation would be under-sampled and the model would see
+#: only an interpolation of a few points (finer sampling than the model's is
+#: resampled; coarser is flagged as unlike the training data).
+MAX_STEP_S = 2.0
+#: Longest recording classified, seconds (cut into overlapping windows).
+MAX_SPAN_S = 600.0
 
 _PREPROCESSING_KEYS = ("length", "rate_hz", "channels", "gap_fraction_train", "min_samples")
 
@@ -89,17 +92,30 @@ class Classifier:
             self._net.predict(np.ascontiguousarray(x, dtype=np.float64), threads=threads)
         )
 
-    def probabilities(self, x: NDArray[np.floating[Any]], threads: int = 0) -> F64:
+    def probabilities(
+        self,
+        x: NDArray[np.floating[Any]],
+        threads: int = 0,
+        lengths: NDArray[np.integer[Any]] | None = None,
+    ) -> F64:
         """Class probabilities (N, K) for prepared inputs (N, length, C).
 
         For a time-symmetric model, the mean of the network on the curve and,
         with accelerating and stabilizing swapped, on the curve played
-        backwards (all channels reversed, as in training). An output that is
-        not finite is an InputError, never a class."""
+        backwards (all channels reversed, as in training). ``lengths``: the
+        samples of each input that hold the recording (a short one sits at the
+        start, the rest masked); only those are reversed, so the reversed curve
+        also starts at the start, as every training curve does. An output that
+        is not finite is an InputError, never a class."""
         p = self.forward(x, threads)
         if self.time_symmetric:
-            back = self.forward(np.asarray(x)[:, ::-1, :], threads)
-            p = 0.5 * (p + back[:, mirrored_labels(self.class_names)])
+            back = np.asarray(x)[:, ::-1, :].copy()
+            if lengths is not None:
+                for i, k in enumerate(lengths):
+                    back[i] = x[i]
+                    back[i, :k] = x[i, k - 1 :: -1] if k > 0 else back[i, :0]
+            back_p = self.forward(back, threads)
+            p = 0.5 * (p + back_p[:, mirrored_labels(self.class_names)])
         if not np.all(np.isfinite(p)):
             raise InputError(f"the network {self.path.name} gave outputs that are not finite")
         return p
@@ -111,21 +127,46 @@ class Classifier:
         return tuple(_SOURCES[c] for c in self.preprocessing.ancillary)
 
     def prepare_recording(self, rec: Any) -> NDArray[np.float32]:
-        """One recording (rsolc.dataset.recording.Recording) as a (1, length, C) input."""
+        """One recording (rsolc.dataset.recording.Recording) as inputs (W, length, C):
+        one window of the model's length if the recording is that long or
+        shorter, else overlapping windows (:meth:`prepare_windows`)."""
+        return self.prepare_windows(rec).x
+
+    def prepare_windows(self, rec: Any) -> Windows:
+        """A recording of MIN_WINDOW_S to MAX_SPAN_S as the model's inputs.
+
+        Resampled onto the model's grid (linear interpolation; grid points far
+        from any observed sample are gaps, masked). A recording shorter than
+        the model's window sits at the start of one input, the rest a gap, as
+        the counts network saw in training; a longer one is cut into windows
+        of the model's length starting every half length, and one more ending
+        at the recording's end if the last would leave more than one grid step
+        out (docs/formats.md, "classify").
+        """
         pre = self.preprocessing
         time_s = np.asarray(rec.time_s, dtype=np.float64)
-        span = time_s[-1] - time_s[0]
-        needed = (pre.length - 1) / pre.rate_hz
-        if span < needed - 0.5 / pre.rate_hz:
-            raise InputError(
-                f"the recording spans {span:.1f} s; the model needs "
-                f"{needed:.1f} s at {pre.rate_hz:g} Hz ({pre.length} samples)",
-                path=rec.source,
-            )
         raw_counts = np.asarray(rec.counts, dtype=np.float64)
         _check_information(time_s, raw_counts, pre, rec.source)
-        counts = resample(time_s, raw_counts, pre)[None, :]
-        series = {}
+        span = float(time_s[-1] - time_s[0])
+        half_step = 0.5 / pre.rate_hz
+        if span < MIN_WINDOW_S - half_step:
+            raise InputError(
+                f"the recording spans {span:.1f} s; classify needs at least {MIN_WINDOW_S:g} s",
+                path=rec.source,
+            )
+        if span > MAX_SPAN_S + half_step:
+            raise InputError(
+                f"the recording spans {span:.1f} s; classify takes at most {MAX_SPAN_S:g} s "
+                "(10 minutes): cut it into shorter recordings",
+                path=rec.source,
+            )
+        window = (pre.length - 1) / pre.rate_hz
+        step = 1.0 / pre.rate_hz
+        # Windows every half model length; at most the last grid step is left out.
+        starts = np.arange(0.0, max(span - window - step, 0.0) + 1e-9, pre.length // 2 * step)
+        if starts[-1] + window < span - step - 1e-9:
+            starts = np.append(starts, span - window)
+        sources = {}
         for name in pre.ancillary:
             from rsolc.ml.preprocess import _SOURCES
 
@@ -137,41 +178,82 @@ class Classifier:
                     "recording or a model without ancillary channels",
                     path=rec.source,
                 )
-            series[src] = resample(time_s, np.asarray(rec.series[src], dtype=np.float64), pre)[
-                None, :
-            ]
-        try:
-            x = prepare(counts, pre, series)
-        except InputError as exc:
-            raise InputError(exc.message, path=rec.source) from None
+            sources[src] = np.asarray(rec.series[src], dtype=np.float64)
+        t = time_s - time_s[0]
+        inputs, lengths, kept = [], [], []
+        problem: InputError | None = None
+        for start in starts:
+            counts = resample(t, raw_counts, pre, start=start)[None, :]
+            series = {k: resample(t, v, pre, start=start)[None, :] for k, v in sources.items()}
+            try:
+                inputs.append(prepare(counts, pre, series))
+            except InputError as exc:
+                problem = InputError(exc.message, path=rec.source)
+                continue
+            grid = start + np.arange(pre.length) / pre.rate_hz
+            lengths.append(int(np.sum(grid <= t[-1] + half_step)))
+            kept.append(float(start))
+        if not inputs:
+            assert problem is not None
+            raise problem
+        x = np.concatenate(inputs)
         if not np.all(np.isfinite(x)):
             raise InputError("the prepared curve is not finite", path=rec.source)
-        return x
+        return Windows(x, np.array(lengths, dtype=np.int64), np.array(kept), span)
+
+    def classify(self, rec: Any, threads: int = 0) -> dict[str, Any]:
+        """Class and probabilities of one recording (the mean over its windows).
+
+        Returns
+        -------
+        dict
+            ``class``, ``probabilities`` (name to probability), ``windows``
+            (their start times, s, and each one's class), ``span_s``, ``model``.
+        """
+        w = self.prepare_windows(rec)
+        per = self.probabilities(w.x, threads, lengths=w.lengths)
+        p = per.mean(axis=0)
+        return {
+            "class": self.class_names[int(np.argmax(p))],
+            "probabilities": {n: float(v) for n, v in zip(self.class_names, p, strict=True)},
+            "span_s": w.span_s,
+            "windows": [
+                {"start_s": float(s), "class": self.class_names[int(np.argmax(q))]}
+                for s, q in zip(w.starts_s, per, strict=True)
+            ],
+            "model": str(self.path),
+        }
+
+
+@dataclass(frozen=True)
+class Windows:
+    """A recording prepared for a model: inputs, how much of each is recording."""
+
+    x: NDArray[np.float32]  # (W, length, C)
+    lengths: NDArray[np.int64]  # grid samples of each window inside the recording
+    starts_s: F64  # each window's start, s from the first sample
+    span_s: float
 
 
 def _check_information(time_s: F64, counts: F64, pre: Preprocessing, source: Any) -> None:
     """Refuse a recording that carries no information for the model: counts
-    not finite or constant over the window the model sees, or sampled far more
-    coarsely than the model was trained on."""
-    window = time_s <= time_s[0] + (pre.length - 0.5) / pre.rate_hz
-    n = max(int(window.sum()), 2)
+    not finite or constant, or sampled so coarsely that no light curve is left."""
     if time_s.size > 1:
-        step = float(np.median(np.diff(time_s[:n])))
-        if step > MAX_STEP_FACTOR / pre.rate_hz:
+        step = float(np.median(np.diff(time_s)))
+        if step > MAX_STEP_S:
             raise InputError(
-                f"the recording is sampled every {step:.4g} s (median); the model was "
-                f"trained at {pre.rate_hz:g} Hz and classifies curves sampled at least "
-                f"every {MAX_STEP_FACTOR / pre.rate_hz:g} s",
+                f"the recording is sampled every {step:.4g} s (median); classify needs "
+                f"a sample at least every {MAX_STEP_S:g} s (the model was trained at "
+                f"{pre.rate_hz:g} Hz)",
                 path=source,
             )
-    c = counts[window]
+    c = counts
     if np.any(np.isinf(c)):
         raise InputError("counts are not finite", path=source)
     seen = c[np.isfinite(c)]
     if seen.size and float(np.max(seen)) == float(np.min(seen)):
         raise InputError(
-            f"the counts are constant ({seen[0]:g}) over the {pre.length / pre.rate_hz:g} s "
-            "the model sees: there is no light curve to classify",
+            f"the counts are constant ({seen[0]:g}): there is no light curve to classify",
             path=source,
         )
 

@@ -61,6 +61,50 @@ def score(
     }
 
 
+#: Window lengths (s) of evaluate's accuracy against length (besides the whole curve).
+LENGTHS_S = (20.0, 30.0, 60.0)
+
+
+def accuracy_by_length(
+    clf: Any,
+    counts: NDArray[np.float64],
+    truth: NDArray[Any],
+    series: dict[str, NDArray[np.float64]],
+    names: tuple[str, ...],
+    lengths_s: tuple[float, ...],
+    rng: np.random.Generator,
+) -> dict[str, Any]:
+    """Accuracy (overall, per class) on one window of each length per curve.
+
+    A window of k samples at a random start is moved to the start of the
+    model's input, the rest a gap, exactly as classify places a short
+    recording; a time-symmetric model reverses only the window."""
+    from rsolc.ml.preprocess import cut_windows
+
+    pre = clf.preprocessing
+    n, t = counts.shape
+    out: dict[str, Any] = {}
+    for length in lengths_s:
+        k = min(t, round(length * pre.rate_hz) + 1)
+        starts = rng.integers(0, t - k + 1, size=n)
+        c = cut_windows(counts, starts, k)
+        sv = {name: cut_windows(v, starts, k) for name, v in series.items()}
+        ok = np.isfinite(c).sum(axis=1) >= pre.min_samples
+        p = clf.probabilities(
+            prepare(c[ok], pre, {q: v[ok] for q, v in sv.items()}),
+            lengths=np.full(int(ok.sum()), k),
+        )
+        pred = np.argmax(p, axis=1)
+        tr = truth[ok]
+        out[f"{length:g}"] = {
+            "accuracy": _accuracy(tr, pred),
+            "curves": int(ok.sum()),
+            "skipped_too_few_samples": int((~ok).sum()),
+            "per_class": {nm: _accuracy(tr[tr == i], pred[tr == i]) for i, nm in enumerate(names)},
+        }
+    return out
+
+
 def evaluate(
     model: str | Path,
     dataset: str | Path,
@@ -68,11 +112,16 @@ def evaluate(
     gap_fraction: float = 0.2,
     seed: int = 0,
     split: NDArray[Any] | None = None,
+    lengths_s: tuple[float, ...] = LENGTHS_S,
 ) -> dict[str, Any]:
-    """Score a model on the dataset's stored test split, without and with gaps.
+    """Score a model on the dataset's stored test split, without and with gaps,
+    and on shorter windows cut from it.
 
     The gapped run removes exactly ``gap_fraction`` of each curve's samples
-    in 1–5 random runs (keyed by ``seed``) before the model sees it.
+    in 1–5 random runs (keyed by ``seed``) before the model sees it. For each
+    of ``lengths_s``, every test curve is cut to one window of that length at
+    a random start (keyed by ``seed``) and classified as ``classify`` would
+    a recording that long (:func:`accuracy_by_length`).
     """
     from rsolc.dataset.store import read_dataset
 
@@ -97,6 +146,9 @@ def evaluate(
         "accuracy": _accuracy(truth, pred_gap),
         "drop_points": 100 * (result["accuracy"] - _accuracy(truth, pred_gap)),
     }
+    result["by_length"] = accuracy_by_length(
+        clf, counts, truth, series, names, lengths_s, generator(seed, 0, "evaluation-windows")
+    )
     result["model"] = str(model)
     result["arch"] = clf.meta.get("arch")
     result["dataset"] = str(dataset)

@@ -166,18 +166,72 @@ def random_gaps(
     return out
 
 
-def resample(time_s: F64, values: F64, pre: Preprocessing) -> F64:
-    """Values on the model's grid (length samples at rate_hz from the first
-    sample), by linear interpolation; samples past the recording are NaN."""
-    grid = time_s[0] + np.arange(pre.length) / pre.rate_hz
+#: Shortest recording a model classifies, seconds (shorter holds too little
+#: of a slow rotation; the counts network is trained down to it).
+MIN_WINDOW_S = 20.0
+
+
+def cut_windows(values: F64, starts: NDArray[np.integer[Any]], keep: int) -> F64:
+    """Rows cut to ``keep`` samples from ``starts`` (one per row), moved to the
+    start; the rest a gap (NaN), as :func:`resample` leaves a short recording."""
+    out = np.full(values.shape, np.nan)
+    for i, s in enumerate(starts):
+        out[i, :keep] = values[i, int(s) : int(s) + keep]
+    return out
+
+
+def random_crops(
+    counts: F64,
+    rng: np.random.Generator,
+    rate_hz: float,
+    series: Mapping[str, F64] | None = None,
+    *,
+    min_observed: int = 2,
+) -> None:
+    """Cut each curve (in place) to a random window of MIN_WINDOW_S to its full
+    length (:func:`cut_windows`). ``series`` (same shape) are cut alike. A
+    window holding fewer than ``min_observed`` observed samples is not cut."""
+    n, t = counts.shape
+    shortest = min(t, round(MIN_WINDOW_S * rate_hz))
+    for i in range(n):
+        keep = int(rng.integers(shortest, t + 1))
+        start = np.array([int(rng.integers(0, t - keep + 1))])
+        if np.isfinite(counts[i, start[0] : start[0] + keep]).sum() < min_observed:
+            continue
+        for a in (counts, *(series or {}).values()):
+            a[i] = cut_windows(a[i : i + 1], start, keep)[0]
+
+
+def resample(time_s: F64, values: F64, pre: Preprocessing, *, start: float | None = None) -> F64:
+    """Values on the model's grid (length samples at rate_hz from ``start``,
+    default the first sample), by linear interpolation. A grid point farther
+    from the nearest observed sample than three quarters of the recording's
+    cadence (at least half the model's step) is a gap (NaN): inside a
+    recorded gap, between two samples of a hole in the times, or past the end.
+    """
+    t0 = float(time_s[0]) if start is None else float(start)
+    grid = t0 + np.arange(pre.length) / pre.rate_hz
     ok = np.isfinite(values)
     if ok.sum() < 2:
         raise InputError("fewer than 2 observed samples")
-    out = np.interp(grid, time_s[ok], values[ok])
-    # Keep gaps: grid points inside a recorded gap (NaN) or beyond the end.
-    nan_at = np.interp(grid, time_s, (~ok).astype(np.float64)) > 0.5
-    out[nan_at | (grid > time_s[-1] + 0.5 / pre.rate_hz)] = np.nan
+    seen = time_s[ok]
+    out = np.interp(grid, seen, values[ok])
+    cadence = float(np.median(np.diff(time_s))) if time_s.size > 1 else 1.0 / pre.rate_hz
+    reach = max(0.75 * cadence, 0.5 / pre.rate_hz) + 1e-9
+    j = np.clip(np.searchsorted(seen, grid), 1, seen.size - 1)
+    nearest = np.minimum(np.abs(grid - seen[j - 1]), np.abs(seen[j] - grid))
+    out[nearest > reach] = np.nan
     return np.asarray(out, dtype=np.float64)
 
 
-__all__ = ["CHANNELS", "Preprocessing", "normalise_counts", "prepare", "random_gaps", "resample"]
+__all__ = [
+    "CHANNELS",
+    "MIN_WINDOW_S",
+    "Preprocessing",
+    "cut_windows",
+    "normalise_counts",
+    "prepare",
+    "random_crops",
+    "random_gaps",
+    "resample",
+]

@@ -27,7 +27,7 @@ from rsolc.errors import InputError
 from rsolc.fileio import atomic_output, check_new_output, sha256_file
 from rsolc.ml.architectures import ARCH_CHANNELS, Hyper, build_model, default_hyper
 from rsolc.ml.classifier import exported_path, mirrored_labels, sidecar_path
-from rsolc.ml.preprocess import Preprocessing, prepare, random_gaps
+from rsolc.ml.preprocess import Preprocessing, prepare, random_crops, random_gaps
 from rsolc.pipeline import redraw_noise
 from rsolc.rng import generator
 
@@ -91,8 +91,8 @@ class _TrainingBatches:
     Keras is imported only inside :func:`train`, so this class has no Keras
     base; :func:`_with_keras_base` puts ``keras.utils.PyDataset`` under it.
     Every random number comes from ``rng``, per batch in a fixed order: the
-    noise seed (fresh noise), the gapped curves and their gaps, the reversed
-    curves; at the end of each epoch the new order of the curves.
+    noise seed (fresh noise), the gapped curves, the cropped curves, the gaps,
+    the reversed curves, the crop windows; at the end of each epoch the new order of the curves.
     """
 
     def __init__(
@@ -145,6 +145,11 @@ class _TrainingBatches:
         idx = np.sort(self.order[i * bs : (i + 1) * bs])
         c = self._batch_counts(idx)
         gapped = self.rng.uniform(size=idx.size) < 0.5
+        # A cropped curve gets no random gaps (they would empty a short window).
+        cut = np.zeros(idx.size, dtype=bool)
+        if self.hp.crop_fraction > 0.0:  # no draw otherwise: older models retrain alike
+            cut = self.rng.uniform(size=idx.size) < self.hp.crop_fraction
+        gapped &= ~cut
         if gapped.any():
             c = c.copy()
             c[gapped] = random_gaps(c[gapped], self.rng, self.pre.gap_fraction_train)
@@ -157,6 +162,14 @@ class _TrainingBatches:
             for v in series.values():
                 v[rev] = v[rev, ::-1]
             y[rev] = self.mirror[y[rev]]
+        if cut.any():
+            c = c.copy()
+            sub = {k: v[cut] for k, v in series.items()}
+            part = c[cut]
+            random_crops(part, self.rng, self.pre.rate_hz, sub, min_observed=self.pre.min_samples)
+            c[cut] = part
+            for k, v in sub.items():
+                series[k][cut] = v
         return prepare(c, self.pre, series), _onehot(y, self.n_classes)
 
     def on_epoch_end(self) -> None:
@@ -267,7 +280,7 @@ def train(
     output : path
         The model file (``.keras``); ``.keras.json`` and ``.keras.npz``
         are written beside it.
-    arch : {"paper", "rsolc"}
+    arch : {"paper", "rsolc", "counts"}
     hyper : Hyper, optional
         Default: the architecture's (``rsolc.ml.architectures.default_hyper``).
     seed : int
@@ -363,6 +376,41 @@ def train(
     )
 
 
+#: Training curves the out-of-distribution reference is computed from (at most).
+REFERENCE_CURVES = 3000
+
+
+def attach_reference(model_path: str | Path, dataset: str | Path, *, seed: int = 0) -> Path:
+    """Store in a model's sidecar the training curves' feature ranges and top
+    probabilities that :mod:`rsolc.ml.ood` compares recordings with.
+
+    Computed on up to REFERENCE_CURVES curves of the dataset's training split
+    (drawn with ``seed``) as classify would see them, through the exported
+    network (so the model must be exported).
+    """
+    from rsolc.dataset.store import read_dataset
+    from rsolc.ml.classifier import load_classifier
+    from rsolc.ml.ood import reference_statistics
+
+    clf = load_classifier(model_path)
+    data = read_dataset(dataset)
+    train_idx = np.flatnonzero(np.asarray(data.split) == 0)
+    rng = np.random.default_rng(seed)
+    idx = np.sort(rng.choice(train_idx, min(REFERENCE_CURVES, train_idx.size), replace=False))
+    counts = np.asarray(data.counts[idx], dtype=np.float64)
+    pre = clf.preprocessing
+    p = clf.probabilities(prepare(counts, pre, pre.dataset_series(data, idx)))
+    mag = np.asarray(data.series("magnitude")[idx], dtype=np.float64)
+    ref = reference_statistics(counts, np.where(np.isfinite(mag), mag, np.nan), p.max(axis=1))
+    ref["dataset"] = Path(dataset).name
+    side = sidecar_path(model_path)
+    meta = json.loads(side.read_text(encoding="utf-8"))
+    meta["reference"] = ref
+    with atomic_output(side, overwrite=True) as tmp:
+        tmp.write_text(json.dumps(meta, indent=2), encoding="utf-8")
+    return side
+
+
 def _save(model: Any, out: Path, meta: dict[str, Any]) -> None:
     with atomic_output(out, overwrite=True) as tmp:
         # Keras insists on a .keras name; that second temporary goes too if saving fails.
@@ -407,4 +455,4 @@ def export_model(model_path: str | Path) -> Path:
     return target
 
 
-__all__ = ["TrainResult", "exported_path", "sidecar_path", "train"]
+__all__ = ["TrainResult", "attach_reference", "exported_path", "sidecar_path", "train"]
