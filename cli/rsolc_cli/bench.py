@@ -21,7 +21,15 @@ def bench() -> None:
 @click.option("-n", "n_curves", default=20, show_default=True, type=click.IntRange(1, 100_000))
 @seed_option()
 @maneuver_option("The class(es) each fit may choose from (auto: all, ranked by BIC).")
-@click.option("--workers", default=1, show_default=True, type=click.IntRange(1, 64))
+@click.option(
+    "--workers", default=1, show_default=True, type=click.IntRange(1, 64), help="Local processes."
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Fit on an existing dask.distributed scheduler (tcp://host:port) instead.",
+)
 @click.option("--swarms", default=3, show_default=True, type=click.IntRange(1, 50))
 @click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))
 @click.option("--iterations", default=60, show_default=True, type=click.IntRange(1, 100_000))
@@ -34,6 +42,7 @@ def bench_fit_curve_cmd(
     seed: int,
     maneuver: str,
     workers: int,
+    scheduler: str | None,
     swarms: int,
     particles: int,
     iterations: int,
@@ -47,15 +56,21 @@ def bench_fit_curve_cmd(
     Curve i of `rsolc simulate --seed SEED` on the shipped defaults is fitted
     without its attitude and scored: omega0's relative error (median, 90th
     percentile, share within 5 %, share at a period alias), the class chosen
-    against the truth, chi2/dof and the time per fit.
+    against the truth beside the shipped CNN's on the same curves, chi2/dof
+    and the time per fit.
 
     \b
     Example:
       rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2 --json b.json
+      rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786
     """
     from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
 
     check_distinct_outputs(json_out, plot_out)
+    if scheduler is not None:
+        from rsolc_cli.simulate import check_scheduler
+
+        check_scheduler(scheduler)
     for path in (json_out, plot_out):
         if path is not None:
             check_output(path, overwrite=overwrite)
@@ -86,6 +101,7 @@ def bench_fit_curve_cmd(
         swarms=swarms,
         particles=particles,
         iterations=iterations,
+        scheduler=scheduler,
         on_result=say,
     )
     t = result["tumbling"]
@@ -93,6 +109,11 @@ def bench_fit_curve_cmd(
         f"{n_curves} fits: class accuracy {result['class_accuracy']:.1%}, chi2/dof median "
         f"{result['chi2_dof_median']:.2f} ({result['chi2_dof_within_0.9_1.1']:.0%} within "
         f"0.9-1.1), {result['seconds_per_fit_median']:.0f} s per fit"
+    )
+    click.echo(
+        f"shipped CNN on the same curves: class accuracy {result['cnn_class_accuracy']:.1%} "
+        f"(fit right where the CNN is wrong: {len(result['fit_right_cnn_wrong'])}, "
+        f"the reverse: {len(result['cnn_right_fit_wrong'])})"
     )
     if t["curves"]:
         click.echo(

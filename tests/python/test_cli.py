@@ -145,3 +145,38 @@ def test_an_effect_that_does_not_apply_is_refused_before_any_work(
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and "needs a closed surface" in r.stderr
     assert not out.exists() and not Path(f"{out}.parts").exists()
+
+
+def test_bench_fit_curve_on_a_scheduler_matches_local_and_scores_the_cnn(
+    tmp_path: Path,
+    shared_pass_cache: None,
+) -> None:
+    from distributed import LocalCluster
+
+    tiny = ("-n", "2", "--seed", "4", "--maneuver", "inactive", "--swarms", "1")
+    tiny += ("--particles", "4", "--iterations", "2", "-q")
+    local = run("bench", "fit-curve", *tiny, "--json", str(tmp_path / "local.json"))
+    assert local.returncode == 0, local.stderr
+    with LocalCluster(
+        host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = run(
+            "bench",
+            "fit-curve",
+            *tiny,
+            "--scheduler",
+            cluster.scheduler_address,
+            "--json",
+            str(tmp_path / "dask.json"),
+        )
+    assert remote.returncode == 0, remote.stderr
+    a, b = (json.loads((tmp_path / f).read_text()) for f in ("local.json", "dask.json"))
+    drop = ("seconds",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in a["rows"]] == [
+        {k: v for k, v in r.items() if k not in drop} for r in b["rows"]
+    ]
+    assert all(r["cnn_class"] in a["class_order"] for r in a["rows"])
+    assert sum(map(sum, a["cnn_confusion"])) == 2
+    assert "shipped CNN on the same curves" in local.stdout
+    bad = run("bench", "fit-curve", *tiny, "--scheduler", "nowhere")
+    assert bad.returncode == 2 and "tcp://HOST:PORT" in bad.stderr

@@ -200,8 +200,13 @@ def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
 def test_bench_summary_counts_errors_aliases_and_classes() -> None:
     from rsolc.fit.bench import summarise
 
-    def row(true_c: str, fit_c: str, w: float, fw: float, chi: float, snr: float) -> dict:
+    made: list[int] = []
+
+    def row(
+        true_c: str, fit_c: str, w: float, fw: float, chi: float, snr: float, cnn_c: str
+    ) -> dict:
         rel = abs(fw - w) / w if w else math.nan
+        made.append(1)
         return {
             "true_class": true_c,
             "fit_class": fit_c,
@@ -212,13 +217,15 @@ def test_bench_summary_counts_errors_aliases_and_classes() -> None:
             "chi2_dof": chi,
             "peak_snr": snr,
             "seconds": 10.0,
+            "cnn_class": cnn_c,
+            "index": len(made) - 1,
         }
 
     rows = [
-        row("tumbling", "tumbling", 10.0, 10.2, 1.0, 25.0),  # 2 %
-        row("tumbling", "tumbling", 10.0, 20.0, 3.0, 30.0),  # an alias
-        row("tumbling", "stabilizing", 8.0, 8.1, 1.05, 12.0),
-        row("inactive", "inactive", 0.0, 0.0, 0.95, 8.0),
+        row("tumbling", "tumbling", 10.0, 10.2, 1.0, 25.0, "tumbling"),  # 2 %
+        row("tumbling", "tumbling", 10.0, 20.0, 3.0, 30.0, "accelerating"),  # an alias
+        row("tumbling", "stabilizing", 8.0, 8.1, 1.05, 12.0, "tumbling"),
+        row("inactive", "inactive", 0.0, 0.0, 0.95, 8.0, "inactive"),
     ]
     s = summarise(rows)
     t = s["tumbling"]
@@ -228,6 +235,12 @@ def test_bench_summary_counts_errors_aliases_and_classes() -> None:
     assert s["chi2_dof_within_0.9_1.1"] == 0.75 and s["class_accuracy"] == 0.75
     order = s["class_order"]
     assert s["confusion"][order.index("tumbling")][order.index("stabilizing")] == 1
+    # The CNN on the same curves: right on 0, 2, 3; the fit on 0, 1, 3.
+    assert s["cnn_class_accuracy"] == 0.75
+    assert s["cnn_confusion"][order.index("tumbling")][order.index("accelerating")] == 1
+    assert s["fit_right_cnn_wrong"] == [1] and s["cnn_right_fit_wrong"] == [2]
+    assert s["class_accuracy_peak_snr_ge_20"] == 1.0
+    assert s["cnn_class_accuracy_peak_snr_ge_20"] == 0.5
 
 
 def _iso_csv(tmp_path: Path) -> Path:

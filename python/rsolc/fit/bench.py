@@ -69,6 +69,7 @@ def _one(index: int) -> dict[str, Any]:
         geometry,
         CurveData(times, out["counts"][0].astype(np.float64)),
     )
+    cnn = _cnn_class(out)
     swarms, particles, iterations = _STATE["search"]
     t0 = time.perf_counter()
     report, _ = fit_curve(
@@ -90,6 +91,7 @@ def _one(index: int) -> dict[str, Any]:
         "true_kind": d.maneuver.kind,
         "fit_class": report["class"],
         "fit_kind": report["maneuver"]["kind"],
+        "cnn_class": cnn,
         "true_omega0_deg_s": true_w,
         "fit_omega0_deg_s": fit_w,
         "omega0_rel_error": rel,
@@ -98,6 +100,57 @@ def _one(index: int) -> dict[str, Any]:
         "peak_snr": float(out["meta/peak_snr"][0]),
         "seconds": elapsed,
     }
+
+
+def _cnn_class(block: dict[str, Any]) -> str:
+    """The shipped CNN's class for a simulated curve (as ``classify`` on its ECSV)."""
+    from rsolc.ml.classifier import candidate_classifiers
+    from rsolc.ml.preprocess import _SOURCES, prepare
+
+    clf = _STATE.get("cnn")
+    if clf is None:
+        clf = _STATE["cnn"] = candidate_classifiers()[0]
+    pre = clf.preprocessing
+    series = {
+        _SOURCES[c]: np.asarray(block[f"series/{_SOURCES[c]}"], dtype=np.float64)
+        for c in pre.ancillary
+    }
+    p = clf.probabilities(prepare(np.asarray(block["counts"], dtype=np.float64), pre, series))
+    return clf.class_names[int(np.argmax(p[0]))]
+
+
+def _remote(index: int, args: tuple[Any, ...]) -> dict[str, Any]:
+    """One curve on a dask worker: its state set up once per process."""
+    if _STATE.get("args") != args:
+        _init(*args)
+        _STATE["args"] = args
+    return _one(index)
+
+
+def _on_dask(
+    address: str,
+    args: tuple[Any, ...],
+    n: int,
+    on_result: Callable[[dict[str, Any]], None] | None,
+) -> list[dict[str, Any]]:
+    """Rows of curves 0 … n−1 fitted on a dask scheduler, in index order."""
+    from distributed import Client, as_completed
+
+    from rsolc.errors import InputError
+
+    try:
+        client = Client(address, timeout="10s")  # type: ignore[no-untyped-call]
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"cannot reach the dask scheduler at {address}: {exc}") from None
+    done: dict[int, dict[str, Any]] = {}
+    with client:
+        futures = [client.submit(_remote, i, args, pure=False) for i in range(n)]
+        for fut in as_completed(futures):  # type: ignore[no-untyped-call]
+            row = fut.result()
+            done[row["index"]] = row
+            if on_result:
+                on_result(row)
+    return [done[i] for i in range(n)]
 
 
 def bench_fit_curve(
@@ -109,17 +162,21 @@ def bench_fit_curve(
     swarms: int = 3,
     particles: int = 40,
     iterations: int = 60,
+    scheduler: str | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Fit curves 0 … n−1 of ``seed`` blind with the classes given (all: ``auto``),
-    the curves drawn from those classes in turn.
+    the curves drawn from those classes in turn: here, in ``workers`` local
+    processes, or on the dask.distributed ``scheduler`` (tcp://HOST:PORT).
 
     Returns per-curve rows and the summary figures of issue 12 (docs/formats.md,
     "bench fit-curve JSON").
     """
     args = (seed, tuple(classes), swarms, particles, iterations)
     rows: list[dict[str, Any]] = []
-    if workers <= 1:
+    if scheduler is not None:
+        rows = _on_dask(scheduler, args, n, on_result)
+    elif workers <= 1:
         _init(*args)
         for i in range(n):
             rows.append(_one(i))
@@ -164,4 +221,20 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
     out["class_order"] = labels
     out["confusion"] = confusion.tolist()
     out["class_accuracy"] = float(np.trace(confusion) / max(confusion.sum(), 1))
+    # The shipped CNN on the same curves, and where each is right and the other not.
+    cnn = np.zeros_like(confusion)
+    for r in rows:
+        cnn[labels.index(r["true_class"]), labels.index(r["cnn_class"])] += 1
+    out["cnn_confusion"] = cnn.tolist()
+    out["cnn_class_accuracy"] = float(np.trace(cnn) / max(cnn.sum(), 1))
+    fit_ok = [r["fit_class"] == r["true_class"] for r in rows]
+    cnn_ok = [r["cnn_class"] == r["true_class"] for r in rows]
+    pairs = list(zip(rows, fit_ok, cnn_ok, strict=True))
+    out["fit_right_cnn_wrong"] = [r["index"] for r, a, b in pairs if a and not b]
+    out["cnn_right_fit_wrong"] = [r["index"] for r, a, b in pairs if b and not a]
+    snr20 = [(a, b) for r, a, b in pairs if r["peak_snr"] >= 20]
+    out["class_accuracy_peak_snr_ge_20"] = float(np.mean([a for a, _ in snr20])) if snr20 else None
+    out["cnn_class_accuracy_peak_snr_ge_20"] = (
+        float(np.mean([b for _, b in snr20])) if snr20 else None
+    )
     return out

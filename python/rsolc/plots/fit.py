@@ -89,7 +89,8 @@ def plot_fit_bench(result: dict[str, Any], path: str | Path) -> Path:
     right.set_xlabel("χ²/dof of the best fit")
     right.set_ylabel("fits")
     fig.suptitle(
-        f"bench fit-curve: {len(rows)} fits, class accuracy {result['class_accuracy']:.0%}",
+        f"bench fit-curve: {len(rows)} fits, class accuracy {result['class_accuracy']:.0%} "
+        f"(shipped CNN on the same curves: {result.get('cnn_class_accuracy', float('nan')):.0%})",
         fontsize=10,
     )
     fig.tight_layout()
