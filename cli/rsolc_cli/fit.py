@@ -22,6 +22,7 @@ from rsolc_cli.options import (
     site_option,
     swarm_options,
     telescope_option,
+    track_options,
 )
 
 if TYPE_CHECKING:
@@ -313,6 +314,7 @@ def _echo_fit(best: FitResult) -> None:
     default=None,
     help="Figure: recording, best fit, residuals / sigma (.png or .pdf).",
 )
+@track_options
 @overwrite_option()
 def fit_curve_cmd(
     recording: str,
@@ -331,6 +333,8 @@ def fit_curve_cmd(
     json_out: str | None,
     output: str | None,
     plot_out: str | None,
+    track: str | None,
+    channel: int | None,
     overwrite: bool,
 ) -> None:
     """Fit the simulation to one recorded light curve: attitude inversion.
@@ -359,7 +363,7 @@ def fit_curve_cmd(
     from rsolc.fit.curve import FORMS, fit_curve, fitted_recording, problem_from_recording
     from rsolc.fit.swarm import SwarmSettings
 
-    rec = read_recording(recording)
+    rec = read_recording(recording, track=track, channel=channel)
     problem = problem_from_recording(
         rec,
         tle=tle,

@@ -16,6 +16,7 @@ from rsolc_cli.options import (
     overwrite_option,
     quiet_option,
     seed_option,
+    track_options,
 )
 
 
@@ -324,17 +325,7 @@ def _check_evaluation_outputs(model: str, dataset: str, output: str, overwrite: 
     help="A model trained by rsolc train (default: the shipped ones, chosen by the "
     "columns each file has).",
 )
-@click.option(
-    "--track",
-    default=None,
-    help="In an MMT file holding several tracks, classify this one (default: every track).",
-)
-@click.option(
-    "--channel",
-    default=None,
-    type=click.IntRange(0, 1000),
-    help="Keep this MMT channel only (default: channels recording one epoch are merged).",
-)
+@track_options
 @json_option()
 def classify(
     files: tuple[str, ...], model: str | None, track: str | None, channel: int | None, as_json: bool
@@ -357,7 +348,7 @@ def classify(
     \b
     Example:
       rsolc classify curve.ecsv other.csv --json
-      rsolc classify data/real/mmt_oneweb_tracks.csv --track 18929633
+      rsolc classify data/real/mmt_cara_tracks.csv --track 18905819
     """
     from rsolc.dataset.recording import read_tracks
     from rsolc.ml.classifier import candidate_classifiers, select_classifier

@@ -69,6 +69,22 @@ def json_option(help: str = "Print the results as JSON.") -> Callable[[FC], FC]:
     return click.option("--json", "as_json", is_flag=True, help=help)
 
 
+def track_options(f: FC) -> FC:
+    """``--track`` and ``--channel`` (parameters ``track``, ``channel``): which
+    track of a Mini-MegaTORTORA file, and whether to keep one camera."""
+    f = click.option(
+        "--channel",
+        default=None,
+        type=click.IntRange(0, 1000),
+        help="Keep this MMT channel only (default: channels recording one epoch are merged).",
+    )(f)
+    return click.option(
+        "--track",
+        default=None,
+        help="The track of an MMT file holding several (classify: default every track).",
+    )(f)
+
+
 def seed_option(help: str | None = None) -> Callable[[FC], FC]:
     """``--seed`` (integer >= 0, default 0)."""
     return click.option(

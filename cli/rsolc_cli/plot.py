@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from rsolc_cli.options import number, overwrite_option, seed_option
+from rsolc_cli.options import number, overwrite_option, seed_option, track_options
 
 
 @click.group()
@@ -90,20 +90,25 @@ def plot_brdf_cmd(
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), default="curve.png", show_default=True
 )
+@track_options
 @overwrite_option(help="Replace an existing figure.")
-def plot_curve_cmd(file: str, index: int, output: str, overwrite: bool) -> None:
-    """Draw one curve as the paper's Figs. 7-10 (dataset HDF5 or ECSV recording).
+def plot_curve_cmd(
+    file: str, index: int, output: str, track: str | None, channel: int | None, overwrite: bool
+) -> None:
+    """Draw one curve as the paper's Figs. 7-10 (dataset HDF5, ECSV or CSV
+    recording, or one track of an MMT file).
 
     \b
     Example:
       rsolc plot curve data.h5 --index 3 -o curve3.png
       rsolc plot curve recording.ecsv -o rec.pdf
+      rsolc plot curve data/real/mmt_cara_tracks.csv --track 18905819 -o starlink.png
     """
     check_figure(output, overwrite, file)
     from rsolc.dataset.store import load_curve
     from rsolc.plots.curves import plot_curve
 
-    out = plot_curve(load_curve(file, index), output)
+    out = plot_curve(load_curve(file, index, track=track, channel=channel), output)
     click.echo(f"wrote {out}")
 
 

@@ -314,7 +314,14 @@ def _input_meta(attrs: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Recording:
+def load_curve(
+    path: str | Path,
+    index: int = 0,
+    *,
+    min_samples: int = 2,
+    track: str | None = None,
+    channel: int | None = None,
+) -> Recording:
     """One curve from a file: curve ``index`` of a dataset (HDF5) or a recording.
 
     Parameters
@@ -324,8 +331,8 @@ def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Rec
         signature), or an ECSV / plain CSV recording (:func:`read_recording`).
     index : int
         The curve in a dataset; ignored for a recording.
-    min_samples : int
-        Passed to :func:`read_recording`.
+    min_samples, track, channel
+        Passed to :func:`read_recording` (a recording only).
 
     Returns
     -------
@@ -345,7 +352,9 @@ def load_curve(path: str | Path, index: int = 0, *, min_samples: int = 2) -> Rec
     with p.open("rb") as fh:
         head = fh.read(len(SIGNATURE))
     if head != SIGNATURE:
-        return read_recording(p, min_samples=min_samples)
+        return read_recording(p, min_samples=min_samples, track=track, channel=channel)
+    if track is not None or channel is not None:
+        raise InputError("--track and --channel apply to MMT track files, not datasets", path=p)
     rec = dataset_curve(_dataset_row(p, index), 0)
     rec.meta["dataset_index"] = index
     rec.source = p

@@ -27,6 +27,11 @@ def _curve_title(rec: Recording, title: str) -> str:
     the optional physics the curve was simulated with."""
     meta = rec.meta
     parts: list[str] = []
+    if meta.get("track") is not None:
+        who = meta.get("satellite") or (
+            f"MMT satellite {meta['mmt_sat_id']}" if meta.get("mmt_sat_id") else ""
+        )
+        parts.append(f"{who} track {meta['track']}".strip())
     if meta.get("class"):
         parts.append(f"class: {meta['class']}")
     maneuver = meta.get("maneuver")
@@ -112,10 +117,12 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
         height_ratios=[1, 1] if lower else [1],
     )
     top = axes[0, 0]
+    from_mag = rec.meta.get("counts_from") == "magnitude"
+    what = "relative flux, 10^(−0.4 (m − 25))" if from_mag else "digital counts [ADU]"
     handles = top.plot(
-        t, rec.counts, ".", ms=2.5, color="C0", label="digital counts", linestyle="none"
+        t, rec.counts, ".", ms=2.5, color="C0", label=what.split(" [")[0], linestyle="none"
     )
-    top.set_ylabel("digital counts [ADU]")
+    top.set_ylabel(what)
     top.grid(alpha=0.3)
     elevation = rec.series.get("elevation_deg")
     if elevation is not None and np.isfinite(elevation).any():
@@ -133,16 +140,18 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
             handles += bottom.plot(
                 t, _finite_or_nan(area), "-", lw=1.3, color=f"C{i}", label=name.replace("_", " ")
             )
-        bottom.set_ylabel("visible-illuminated area [m$^2$]")
-        bottom.set_ylim(bottom=0.0)
         bottom.grid(alpha=0.3)
+        if areas:
+            bottom.set_ylabel("visible-illuminated area [m$^2$]")
+            bottom.set_ylim(bottom=0.0)
         if has_mag and mag is not None:
-            twin = bottom.twinx()
-            handles += twin.plot(t, mag, "--", color="red", lw=1.3, label="apparent magnitude")
+            twin = bottom.twinx() if areas else bottom  # observed: no areas to share with
+            kind = "observed" if from_mag else "apparent"
+            handles += twin.plot(t, mag, "--", color="red", lw=1.3, label=f"{kind} magnitude")
             lo, hi = float(np.nanmin(mag)), float(np.nanmax(mag))
             pad = max(0.05 * (hi - lo), 0.1)
             twin.set_ylim(hi + pad, lo - pad)  # inverted: brighter up
-            twin.set_ylabel("apparent magnitude (brighter up)", color="red")
+            twin.set_ylabel(f"{kind} magnitude (brighter up)", color="red")
             twin.tick_params(axis="y", colors="red")
         bottom.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.85)
     axes[-1, 0].set_xlabel(_time_label(rec))
