@@ -350,50 +350,67 @@ def classify(
       rsolc classify curve.ecsv other.csv --json
       rsolc classify data/real/mmt_cara_tracks.csv --track 18905819
     """
-    from rsolc.dataset.recording import read_tracks
-    from rsolc.ml.classifier import candidate_classifiers, select_classifier
+    from rsolc.dataset.recording import TrackError
+    from rsolc.ml.classifier import candidate_classifiers
     from rsolc_cli.main import EXIT_INPUT, describe_error
 
     chosen = candidate_classifiers(model)
-    min_samples = min(c.preprocessing.min_samples for c in chosen)
     rows: list[dict[str, Any]] = []
     failed = 0
 
-    def failure(f: str, exc: BaseException, track_id: str | None = None) -> None:
+    def failure(f: str, exc: BaseException) -> None:
         nonlocal failed
         status, line = describe_error(exc)
         if status != EXIT_INPUT:
             raise exc  # a bug is not a bad file
         failed += 1
         row: dict[str, Any] = {"file": f, "error": line.removeprefix("rsolc: error: ")}
-        if track_id is not None:
-            row["track"] = track_id
+        if isinstance(exc, TrackError):
+            row["track"] = exc.track
         rows.append(row)
         if not as_json:
             click.echo(line, err=True)
 
     for f in files:
-        try:
-            recs = read_tracks(f, min_samples=min_samples, track=track, channel=channel)
-        except Exception as exc:
-            failure(f, exc)
-            continue
-        for rec in recs:
-            if isinstance(rec, Exception):
-                failure(f, rec)
-                continue
-            track_id = rec.meta.get("track")
-            try:
-                clf = select_classifier(rec, chosen)
-                rows.append(_classified(f, rec, clf))
-            except Exception as exc:
-                failure(f, exc, None if track_id is None else str(track_id))
+        for got in _classify_file(f, chosen, track, channel):
+            if isinstance(got, BaseException):
+                failure(f, got)
+            else:
+                rows.append(got)
     if as_json:
         click.echo(json.dumps(rows, indent=2))
     else:
         _print_classified(rows, chosen[0].class_names)
     if failed:
         raise SystemExit(EXIT_INPUT)
+
+
+def _classify_file(
+    f: str, chosen: Any, track: str | None, channel: int | None
+) -> list[dict[str, Any] | BaseException]:
+    """classify's result, or the error, for each recording (track) of one file."""
+    from rsolc.dataset.recording import TrackError, read_tracks
+    from rsolc.errors import InputError
+    from rsolc.ml.classifier import select_classifier
+
+    try:
+        # The model's own minimum is checked on its grid, after resampling.
+        recs = read_tracks(f, min_samples=2, track=track, channel=channel)
+    except Exception as exc:
+        return [exc]
+    out: list[dict[str, Any] | BaseException] = []
+    for rec in recs:
+        if isinstance(rec, BaseException):
+            out.append(rec)
+            continue
+        track_id = rec.meta.get("track")
+        try:
+            out.append(_classified(f, rec, select_classifier(rec, chosen)))
+        except InputError as exc:
+            out.append(exc if track_id is None else TrackError.of(exc, str(track_id)))
+        except Exception as exc:
+            out.append(exc)
+    return out
 
 
 def _classified(f: str, rec: Any, clf: Any) -> dict[str, Any]:

@@ -294,3 +294,17 @@ def test_a_stale_tle_is_a_warning_naming_the_days(tmp_path: Path) -> None:
     assert warnings and "days from the recording" in warnings[0]
     days = float(warnings[0].split("is ")[1].split(" days")[0])
     assert days > 3000
+
+
+def test_chi2_has_mean_one_per_sample_at_the_truth_however_many_are_clamped() -> None:
+    """Faint curves sit at 0 for long stretches: a clamped count's χ² term is
+    E[z² | clamped], so χ²/N ≈ 1 at the true model (a one-sided residual gave
+    about 1 − the clamped share)."""
+    rng = np.random.default_rng(7)
+    n = 200_000
+    mu = rng.uniform(-100.0, 300.0, n)[None, :]
+    var = np.full_like(mu, 100.0**2)
+    c = np.clip(np.round(mu + rng.normal(0.0, 100.0, mu.shape)), 0, 350)
+    assert 0.2 < np.mean(c == 0) < 0.5 and np.mean(c == 350) > 0.01
+    _, chi2 = neg2_log_likelihood(c, mu, var, np.array([1.0]), full_scale=350.0)
+    assert abs(float(chi2[0]) / n - 1.0) < 0.02

@@ -121,7 +121,7 @@ def test_classify_ecsv_and_plain_csv(small: dict[str, Any], tmp_path: Path) -> N
         ("t,counts\n0,1\n0.1,2\n", "time"),
         ("time,counts\n0,1\n0,2\n", "bad.csv:3: duplicated time"),
         ("time,counts\n" + "".join(f"{i / 10},nan\n" for i in range(1300)), "NaN"),
-        ("time,counts\n" + "".join(f"{i / 10},5\n" for i in range(50)), "needed"),
+        ("time,counts\n" + "".join(f"{i / 10},{5 + i % 3}\n" for i in range(50)), "at least 20 s"),
     ],
 )
 def test_classify_bad_input_is_one_line_exit_2(

@@ -125,9 +125,10 @@ def test_mmt_native_reads_header_and_merges_channels(tmp_path: Path) -> None:
     assert rec.n_samples == 30  # one sample per epoch
     merged = np.flatnonzero(rec.series["n_channels"] == 2)
     assert merged.tolist() == list(range(10, 20))
-    # The merged flux is the mean of the two channels' fluxes.
-    both = (magnitude_to_counts(mag[10:20]) + magnitude_to_counts(mag[10:20] + 0.2)) / 2
-    np.testing.assert_allclose(rec.counts[10:20], both, rtol=1e-5)  # 5-decimal mags
+    # Ten shared epochs fix camera 3's zero point (0.2 mag fainter); the merged
+    # flux is then the mean of two equal fluxes.
+    assert rec.meta["channel_offsets_mag"] == {"3": pytest.approx(0.2, abs=1e-4)}
+    np.testing.assert_allclose(rec.counts, magnitude_to_counts(mag), rtol=1e-5)  # 5 decimals
     assert rec.series["range_km"][0] == pytest.approx(597.555)
     # --channel keeps one camera.
     only3 = read_recording(p, channel=3)
@@ -144,8 +145,9 @@ def test_mmt_native_errors_name_line_and_column(tmp_path: Path) -> None:
     p = write(tmp_path / "short.txt", MMT_HEADER + row + row.rsplit(" ", 1)[0] + "\n")
     with pytest.raises(InputError, match=r"short\.txt:6: expected 10 whitespace-separated"):
         read_recording(p)
-    p = write(tmp_path / "sentinel.txt", MMT_HEADER + row.replace(" 6.00000 ", " 99.999 ") * 3)
-    with pytest.raises(InputError):  # all sentinels: no counts at all (but read)
+    rows = _mmt_rows(1.65e9, [0.0, 0.1, 0.2], [99.999, -99.0, 99.99], [8] * 3)
+    p = write(tmp_path / "sentinel.txt", MMT_HEADER + rows)
+    with pytest.raises(InputError, match="counts are all NaN"):  # read, but all gaps
         read_recording(p)
 
 
@@ -193,10 +195,25 @@ def _recording(t: Any, c: Any) -> Any:
 
 
 def test_windows_by_length() -> None:
-    clf = candidate_classifiers()[-1]  # the counts-only model plain files get
-    short = clf.prepare_windows(_recording(*_counts_curve(30)))
+    clf = load_classifier(model_path("rsolc.keras"))
+    assert clf.preprocessing.channels[1] == "mask"
+    t, c = _counts_curve(30)
+    rec = _recording(t, c)
+    rec.series.update(
+        {
+            k: np.full(t.size, v)
+            for k, v in (
+                ("elevation_deg", 40.0),
+                ("range_km", 900.0),
+                ("phase_angle_deg", 60.0),
+                ("snr", 20.0),
+            )
+        }
+    )
+    short = clf.prepare_windows(rec)
     assert short.x.shape[0] == 1 and short.lengths.tolist() == [301]
-    assert np.all(short.x[0, 301:, 1] == 0) if "mask" in clf.preprocessing.channels else True
+    assert np.all(short.x[0, 301:, 1] == 0) and np.all(short.x[0, :301, 1] == 1)
+    clf = candidate_classifiers()[-1]  # the model plain files get
     long = clf.prepare_windows(_recording(*_counts_curve(300)))
     # 300 s in 120 s windows overlapping by half: starts 0, 60, 120, 180.
     np.testing.assert_allclose(long.starts_s, [0, 60, 120, 180], atol=0.2)
@@ -217,24 +234,49 @@ def test_coarser_cadence_is_resampled_and_holes_are_masked() -> None:
     t10, c10 = _counts_curve(120)
     hole = (t10 > 50) & (t10 < 60)
     r = resample(t10[~hole], c10[~hole], pre)
-    assert np.isnan(r[510:595]).all() and np.isfinite(r[:500]).all()
+    # Samples at 50.0 and 60.0 s remain; grid points farther than 0.075 s are gaps.
+    assert np.flatnonzero(np.isnan(r)).tolist() == list(range(501, 600))
+    # Sampled at 100 Hz: the mean of each 0.1 s cell.
+    t100 = np.arange(12000) / 100.0
+    c100 = np.arange(12000, dtype=float)
+    r = resample(t100, c100, pre)
+    assert r[5] == pytest.approx(np.mean(c100[45:55]))
+    assert np.isnan(resample(t100[t100 < 60], c100[t100 < 60], pre)[700])
 
 
-def test_time_symmetric_reverses_only_the_recording() -> None:
+def test_time_symmetric_prediction_matches_training_placement() -> None:
+    """A short recording reversed is what training shows a reversed, then
+    cropped curve: the recording played backwards from the start, the rest
+    masked and held at its last value (prepare's gap filling)."""
+    from rsolc.ml.classifier import mirrored_labels
+    from rsolc.ml.preprocess import prepare
+
     clf = load_classifier(model_path("rsolc.keras"))
     assert clf.time_symmetric
+    pre = clf.preprocessing
     rng = np.random.default_rng(3)
-    x = rng.normal(size=(1, 1200, 6)).astype(np.float32)
-    x[0, 300:, 0] = 0.0
-    x[0, :, 1] = 0.0
-    x[0, :300, 1] = 1.0
-    p = clf.probabilities(x, lengths=np.array([300]))
-    back = x.copy()
-    back[0, :300] = x[0, 299::-1]
-    from rsolc.ml.classifier import mirrored_labels
+    k = 300
+    raw = {name: np.full((1, pre.length), np.nan) for name in ("counts", *pre.ancillary)}
+    for a in raw.values():
+        a[0, :k] = rng.uniform(10, 100, k)
+    src = {
+        "elevation": "elevation_deg",
+        "log_range": "range_km",
+        "phase_angle": "phase_angle_deg",
+        "log_snr": "snr",
+    }
 
-    expect = 0.5 * (clf.forward(x) + clf.forward(back)[:, mirrored_labels(clf.class_names)])
-    np.testing.assert_allclose(p, expect, rtol=1e-12)
+    def made(rows: dict[str, Any]) -> Any:
+        return prepare(rows["counts"], pre, {src[n]: rows[n] for n in pre.ancillary})
+
+    back = {n: a.copy() for n, a in raw.items()}
+    for a in back.values():
+        a[0, :k] = a[0, k - 1 :: -1]
+    p = clf.probabilities(made(raw), lengths=np.array([k]))
+    expect = 0.5 * (
+        clf.forward(made(raw)) + clf.forward(made(back))[:, mirrored_labels(clf.class_names)]
+    )
+    np.testing.assert_allclose(p, expect, rtol=1e-9, atol=1e-12)
 
 
 def test_classify_real_tracks_one_result_per_track_with_flags() -> None:
@@ -289,3 +331,52 @@ def test_cadence_far_from_the_model_is_flagged(tmp_path: Path) -> None:
     rows = json.loads(run("classify", str(p), "--json").stdout)
     assert rows[0]["unlike_training"]
     assert any(f["flag"] == "cadence" and "every 1 s" in f["reason"] for f in rows[0]["flags"])
+
+
+def test_mmt_cameras_offsets_are_removed_before_merging(tmp_path: Path) -> None:
+    t = np.round(np.arange(60) / 10, 3)
+    mag = 6.0 + 0.2 * np.sin(t)
+    # Camera 8 for the first 40 epochs, camera 3 (0.3 mag fainter zero point)
+    # from epoch 30: ten shared epochs at the hand-over.
+    body = _mmt_rows(1.65e9, t[:40], mag[:40], [8] * 40)
+    body += _mmt_rows(1.65e9, t[30:] + 0.001, mag[30:] + 0.3, [3] * 30)
+    rec = read_recording(write(tmp_path / "h.txt", MMT_HEADER + body))
+    assert rec.meta["channel_offsets_mag"] == {"3": pytest.approx(0.3, abs=1e-4)}
+    np.testing.assert_allclose(rec.series["magnitude"], mag, atol=2e-5)  # no step
+    assert rec.series["n_channels"].tolist() == [1] * 30 + [2] * 10 + [1] * 20
+
+
+def test_mmt_filters_are_separate_recordings(tmp_path: Path) -> None:
+    t = np.round(np.arange(20) / 10, 3)
+    rows = _mmt_rows(1.65e9, t, 6 + 0 * t, [8] * 20)
+    body = rows + rows.replace(" Clear ", " V ").replace(".000000 ", ".050000 ")
+    recs = read_tracks(write(tmp_path / "f.txt", MMT_HEADER + body))
+    assert [r.meta["track"] for r in recs] == ["20416355-Clear", "20416355-V"]
+    assert [r.meta["filter"] for r in recs] == ["Clear", "V"]
+
+
+def test_a_bad_track_is_its_own_error_row(tmp_path: Path) -> None:
+    good = _mmt_rows(
+        1.65e9,
+        np.round(np.arange(300) / 10, 3),
+        6 + 0.3 * np.sin(np.arange(300) / 7),
+        [8] * 300,
+        track="1",
+    )
+    short = _mmt_rows(
+        1.65e9 + 100,
+        np.round(np.arange(50) / 10, 3),
+        6 + 0.1 * np.sin(np.arange(50)),
+        [8] * 50,
+        track="2",
+    )
+
+    p = write(tmp_path / "two.txt", MMT_HEADER + good + short)
+    res = run("classify", str(p), "--json")
+    assert res.returncode == 2
+    rows = json.loads(res.stdout)
+    assert rows[0]["track"] == "1" and "class" in rows[0]
+    assert rows[1] == {"file": str(p), "track": "2", "error": rows[1]["error"]}
+    assert "track 2: the recording spans 4.9 s; classify needs at least 20 s" in rows[1]["error"]
+    text = run("classify", str(p))
+    assert f"{p}: track 2: the recording spans" in text.stderr

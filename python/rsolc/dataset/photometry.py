@@ -16,13 +16,17 @@ Two multi-track formats (docs/formats.md, "Observed photometry"):
   mmt_track_id, mmt_channel, …, mag_observed, mag_std_mmt, …``), several
   satellites and tracks per file.
 
-Each track becomes one :class:`~rsolc.dataset.recording.Recording`. MMT
-observes with nine cameras; where two channels record the same epoch (at a
-hand-over the satellite is in both fields, the stamps 1 ms or so apart)
-the samples within a quarter of the track's cadence of each other are
-merged into one: the mean time, the mean flux (inverse-variance weighted
-where errors are given), the mean range and phase. ``channel=N`` keeps one
-channel instead.
+Each track (and filter: a multi-colour track gives one recording per filter,
+``ID-FILTER``) becomes one :class:`~rsolc.dataset.recording.Recording`. MMT
+observes with nine cameras whose zero points differ by up to a few tenths of
+a magnitude; where two record the same epoch (at a hand-over the satellite
+is in both fields, the stamps 1 ms or so apart), samples closer than a
+quarter of the track's cadence (the median step within one camera) are one
+epoch. Each camera's offset from the best-sampled one is the median
+difference over the epochs both recorded (:func:`channel_offsets`; a camera
+sharing fewer than MIN_SHARED_EPOCHS keeps its own zero point) and is
+removed; then an epoch's samples are merged: the mean time, the mean flux,
+the mean range and phase. ``channel=N`` keeps one camera instead.
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ F64 = NDArray[np.float64]
 
 #: counts = 10**(-0.4 (mag - MAG_ZERO_POINT)) for a recording given in magnitudes.
 MAG_ZERO_POINT = 25.0
-#: A magnitude this faint or fainter is a "no detection" sentinel (99.999, 99.99, 99): a gap.
+#: A magnitude this faint or fainter, or its negative or lower (99.999, 99.99, 99,
+#: −99), is a "no detection" sentinel: a gap.
 NO_DETECTION_MAG = 50.0
 #: No object in the night sky is brighter (the Sun is −26.7): below it is an error.
 BRIGHTEST_MAG = -30.0
@@ -98,13 +103,13 @@ def parse_magnitude(text: str, path: Path, line: int, column: int, name: str = "
             line=line,
             column=column,
         ) from None
-    if math.isnan(value) or value >= NO_DETECTION_MAG:
+    if math.isnan(value) or abs(value) >= NO_DETECTION_MAG:
         return math.nan
     if not value >= BRIGHTEST_MAG:
         raise InputError(
             f"{name}: {text} is brighter than anything in the night sky "
-            f"(expected a magnitude above {BRIGHTEST_MAG:g}, or >= {NO_DETECTION_MAG:g} "
-            "for no detection)",
+            f"(expected a magnitude above {BRIGHTEST_MAG:g}, or ±{NO_DETECTION_MAG:g} and "
+            "beyond for no detection)",
             path=path,
             line=line,
             column=column,
@@ -133,6 +138,7 @@ class _Track:
     phase_deg: list[float] = field(default_factory=list)
     penumbra: list[float] = field(default_factory=list)
     lines: list[int] = field(default_factory=list)
+    stamps: list[str] = field(default_factory=list)  # each row's time as written
     meta: dict[str, Any] = field(default_factory=dict)
 
 
@@ -192,14 +198,36 @@ def _split(line: str) -> list[tuple[str, int]]:
 
 
 def is_mmt_native(text: str) -> bool:
-    """True if ``text`` looks like an MMT native download (its header or column line)."""
+    """True if ``text`` has MMT's column line (``# Date Time StdMag Mag …``) in its
+    first 40 lines."""
     for line in text.splitlines()[:40]:
         s = line.strip()
-        if s.startswith("# satellite:"):
-            return True
         if s.startswith("#") and s.lstrip("# ").split()[:4] == list(MMT_COLUMNS[:4]):
             return True
     return False
+
+
+def _track_key(
+    tracks: dict[tuple[str, str], _Track], track_id: str, filt: str, meta: dict[str, Any]
+) -> _Track:
+    """The rows of (track, filter): a multi-colour track is one recording per filter."""
+    tr = tracks.get((track_id, filt))
+    if tr is None:
+        tr = tracks[(track_id, filt)] = _Track(track=track_id, meta={**meta, "filter": filt})
+    return tr
+
+
+def _named(tracks: dict[tuple[str, str], _Track]) -> list[_Track]:
+    """Tracks in order of appearance; ``ID-FILTER`` where a track has several filters."""
+    filters: dict[str, int] = {}
+    for tid, _ in tracks:
+        filters[tid] = filters.get(tid, 0) + 1
+    out = []
+    for (tid, filt), tr in tracks.items():
+        if filters[tid] > 1:
+            tr.track = f"{tid}-{filt}"
+        out.append(tr)
+    return out
 
 
 def is_cara_csv(header: Sequence[str]) -> bool:
@@ -210,7 +238,7 @@ def is_cara_csv(header: Sequence[str]) -> bool:
 def read_mmt_native(path: Path, text: str) -> list[_Track]:
     """The tracks of an MMT native file, in the order they first appear."""
     meta: dict[str, Any] = {"source_format": "mmt"}
-    tracks: dict[str, _Track] = {}
+    tracks: dict[tuple[str, str], _Track] = {}
     columns_seen = False
     for number, raw in enumerate(text.splitlines(), start=1):
         s = raw.strip()
@@ -244,9 +272,9 @@ def read_mmt_native(path: Path, text: str) -> list[_Track]:
         (date, c0), (clock, _), *rest = fields
         t = _utc(f"{date} {clock}", path, number, c0)
         vals = dict(zip(MMT_COLUMNS[2:], rest, strict=True))
-        track_id = vals["Track"][0]
-        tr = tracks.setdefault(track_id, _Track(track=track_id, meta=dict(meta)))
+        tr = _track_key(tracks, vals["Track"][0], vals["Filter"][0], meta)
         tr.t_unix.append(t)
+        tr.stamps.append(f"{date} {clock}")
         tr.std_mag.append(_mag(vals["StdMag"], "StdMag", path, number))
         tr.mag.append(_mag(vals["Mag"], "Mag", path, number))
         tr.penumbra.append(_num(vals["Penumbra"], "Penumbra", path, number))
@@ -259,7 +287,7 @@ def read_mmt_native(path: Path, text: str) -> list[_Track]:
         raise InputError(f"MMT file with {what}", path=path)
     for tr in tracks.values():
         tr.meta.update(meta)  # the header may come after the first rows
-    return list(tracks.values())
+    return _named(tracks)
 
 
 def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]) -> list[_Track]:
@@ -275,7 +303,7 @@ def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]
             line=header_at + 1,
         )
     col = {n: names.index(n) for n in names}
-    tracks: dict[str, _Track] = {}
+    tracks: dict[tuple[str, str], _Track] = {}
     for k in range(header_at + 1, len(lines)):
         raw = lines[k]
         if not raw.strip() or raw.lstrip().startswith("#"):
@@ -293,15 +321,14 @@ def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]
         def cell(name: str, fields: list[tuple[str, int]] = fields) -> tuple[str, int]:
             return fields[col[name]]
 
-        track_id = cell("mmt_track_id")[0]
-        tr = tracks.get(track_id)
-        if tr is None:
-            meta: dict[str, Any] = {"source_format": "cara-mmt"}
-            if "mmt_sat_id" in col:
-                meta["mmt_sat_id"] = cell("mmt_sat_id")[0]
-            tr = tracks[track_id] = _Track(track=track_id, meta=meta)
+        meta: dict[str, Any] = {"source_format": "cara-mmt"}
+        if "mmt_sat_id" in col:
+            meta["mmt_sat_id"] = cell("mmt_sat_id")[0]
+        filt = cell("filter")[0] if "filter" in col else ""
+        tr = _track_key(tracks, cell("mmt_track_id")[0], filt, meta)
         date, c0 = cell("date_utc")
         tr.t_unix.append(_utc(date, path, number, c0))
+        tr.stamps.append(date)
         tr.mag.append(_mag(cell("mag_observed"), "mag_observed", path, number))
         tr.std_mag.append(
             _mag(cell("mag_std_mmt"), "mag_std_mmt", path, number)
@@ -320,11 +347,65 @@ def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]
         tr.lines.append(number)
     if not tracks:
         raise InputError("no samples after the header", path=path, line=header_at + 1)
-    return list(tracks.values())
+    return _named(tracks)
 
 
-def _merge(tr: _Track, channel: int | None) -> dict[str, F64]:
-    """One track's samples sorted by time, one channel kept or the channels merged."""
+#: Shared epochs a channel needs with a calibrated one for its offset to be estimated.
+MIN_SHARED_EPOCHS = 5
+
+
+def _cadence(t: F64, channel: F64) -> float:
+    """The track's cadence: the median step between one camera's own samples
+    (steps between cameras, a few ms at a hand-over, would bias it); 0 if unknown."""
+    steps = [np.diff(np.sort(t[channel == c])) for c in np.unique(channel)]
+    within = np.concatenate(steps) if steps else np.array([])
+    within = within[within > 0]
+    if within.size == 0:
+        step = np.diff(t)
+        within = step[step > 0]
+    return float(np.median(within)) if within.size else 0.0
+
+
+def channel_offsets(group: NDArray[np.int64], channel: F64, mag: F64) -> dict[int, float]:
+    """Each camera's magnitude offset from the best-sampled one, from the epochs
+    both recorded: off_c = median(m_c − (m_r − off_r)) over epochs shared with an
+    already calibrated camera r (at least MIN_SHARED_EPOCHS); cameras sharing too
+    few epochs are left out (offset unknown, taken as 0)."""
+    chans = np.unique(channel)
+    ref = _reference(channel)
+    offsets = {ref: 0.0}
+    ok = np.isfinite(mag)
+    # The mean magnitude of each (epoch, camera).
+    per: dict[tuple[int, float], float] = {}
+    for g, c, m in zip(group[ok], channel[ok], mag[ok], strict=True):
+        key = (int(g), float(c))
+        per[key] = m if key not in per else 0.5 * (per[key] + m)
+    by_epoch: dict[int, dict[float, float]] = {}
+    for (g, c), m in per.items():
+        by_epoch.setdefault(g, {})[c] = m
+    progress = True
+    while progress:
+        progress = False
+        for c in chans:
+            c = float(c)
+            if c in offsets:
+                continue
+            diffs = [
+                seen[c] - (seen[r] - offsets[r])
+                for seen in by_epoch.values()
+                if c in seen
+                for r in seen
+                if r in offsets
+            ]
+            if len(diffs) >= MIN_SHARED_EPOCHS:
+                offsets[c] = float(np.median(diffs))
+                progress = True
+    return {int(c): v for c, v in offsets.items() if c != ref}
+
+
+def _merge(tr: _Track, channel: int | None) -> tuple[dict[str, F64], dict[str, Any]]:
+    """One track's samples sorted by time, one channel kept or the channels merged
+    (each camera's zero-point offset removed first), and what was done (meta)."""
     t = np.asarray(tr.t_unix)
     cols = {
         "channel": np.asarray(tr.channel, dtype=np.float64),
@@ -339,18 +420,28 @@ def _merge(tr: _Track, channel: int | None) -> dict[str, F64]:
     order = np.argsort(t[keep], kind="stable")
     t = t[keep][order]
     cols = {k: v[keep][order] for k, v in cols.items()}
+    info: dict[str, Any] = {}
     if t.size < 2:
-        return {"t_unix": t, **cols}
-    step = np.diff(t)
-    positive = step[step > 0]
-    cadence = float(np.median(positive)) if positive.size else 0.0
+        return {"t_unix": t, **cols}, info
+    cadence = _cadence(t, cols["channel"])
     # A new epoch starts where the step reaches a quarter of the cadence.
-    starts = np.concatenate([[True], step >= MERGE_FRACTION * cadence]) if cadence else None
-    if starts is None or starts.all():
-        return {"t_unix": t, **cols}
+    tolerance = MERGE_FRACTION * cadence if cadence > 0 else 0.01
+    starts = np.concatenate([[True], np.diff(t) >= tolerance])
+    if starts.all():
+        return {"t_unix": t, **cols}, info
     group = np.cumsum(starts) - 1
     n = int(group[-1]) + 1
-    size = np.bincount(group, minlength=n).astype(np.float64)
+    offsets = channel_offsets(group, cols["channel"], cols["magnitude"])
+    if offsets:
+        shift = np.array([offsets.get(int(c), 0.0) for c in cols["channel"]])
+        cols["magnitude"] = cols["magnitude"] - shift
+        cols["std_magnitude"] = cols["std_magnitude"] - shift
+        info["channel_offsets_mag"] = {str(c): round(v, 4) for c, v in offsets.items()}
+    uncalibrated = sorted(
+        {int(c) for c in cols["channel"]} - set(offsets) - {int(_reference(cols["channel"]))}
+    )
+    if uncalibrated:
+        info["channels_uncalibrated"] = uncalibrated
 
     def mean(v: F64) -> F64:
         ok = np.isfinite(v)
@@ -359,21 +450,32 @@ def _merge(tr: _Track, channel: int | None) -> dict[str, F64]:
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(c > 0, s / np.where(c > 0, c, 1.0), np.nan)
 
-    flux = magnitude_to_counts(cols["magnitude"])
-    std_flux = magnitude_to_counts(cols["std_magnitude"])
     first = np.flatnonzero(starts)
+    distinct = np.array(
+        [
+            len(set(cols["channel"][a:b].tolist()))
+            for a, b in zip(first, [*first[1:], t.size], strict=True)
+        ],
+        dtype=np.float64,
+    )
     out = {
         "t_unix": mean(t),
-        "magnitude": counts_to_magnitude(mean(flux)),
-        "std_magnitude": counts_to_magnitude(mean(std_flux)),
+        "magnitude": counts_to_magnitude(mean(magnitude_to_counts(cols["magnitude"]))),
+        "std_magnitude": counts_to_magnitude(mean(magnitude_to_counts(cols["std_magnitude"]))),
         "range_km": mean(cols["range_km"]),
         "phase_angle_deg": mean(cols["phase_angle_deg"]),
         "penumbra": np.fmax.reduceat(cols["penumbra"], first),
         "channel": cols["channel"][first],
         "line": cols["line"][first],
-        "n_channels": size,
+        "n_channels": distinct,
     }
-    return out
+    return out, info
+
+
+def _reference(channel: F64) -> float:
+    """The best-sampled camera (the zero point the others are moved to)."""
+    chans, counts = np.unique(channel, return_counts=True)
+    return float(chans[np.argmax(counts)])
 
 
 def track_recordings(
@@ -402,7 +504,7 @@ def track_recordings(
         )
     out = []
     for tr in tracks:
-        cols = _merge(tr, channel)
+        cols, info = _merge(tr, channel)
         if cols["t_unix"].size == 0:
             continue  # the other tracks have that channel
         t = cols.pop("t_unix")
@@ -414,6 +516,7 @@ def track_recordings(
             counts_from="magnitude",
             mag_zero_point=MAG_ZERO_POINT,
             channels=sorted(set(tr.channel)) if channel is None else [channel],
+            **info,
         )
         series = {k: v for k, v in cols.items() if np.isfinite(v).any()}
         rec = Recording(

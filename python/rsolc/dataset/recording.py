@@ -95,6 +95,20 @@ def column_unit(name: str) -> str | None:
     return None
 
 
+class TrackError(InputError):
+    """An error in one track of a multi-track file (``track``: its id), shown as
+    ``PATH[:LINE[:COL]]: track ID: what``."""
+
+    def __init__(self, message: str, *, track: str, **where: Any) -> None:
+        self.track = track
+        super().__init__(message, key=f"track {track}", **where)
+
+    @classmethod
+    def of(cls, exc: InputError, track: str) -> TrackError:
+        """``exc`` as an error of ``track`` (its file, line and column kept)."""
+        return cls(exc.message, track=track, path=exc.path, line=exc.line, column=exc.column)
+
+
 @dataclass
 class Recording:
     """One light curve: sample times, digital counts, other series, metadata.
@@ -402,14 +416,7 @@ def read_tracks(
         except InputError as exc:
             if len(tracks) == 1 or track is not None:
                 raise
-            out.append(
-                InputError(
-                    f"track {rec.meta['track']}: {exc.message}",
-                    path=p,
-                    line=exc.line,
-                    column=exc.column,
-                )
-            )
+            out.append(TrackError.of(exc, str(rec.meta["track"])))
     return out
 
 
@@ -1000,6 +1007,7 @@ __all__ = [
     "RECORDING_VERSION",
     "UNITS",
     "Recording",
+    "TrackError",
     "as_recording",
     "column_unit",
     "parse_utc",

@@ -32,7 +32,7 @@ from rsolc.attitude.maneuvers import KIND_CLASS, Maneuver
 from rsolc.attitude.models import FixedAxisAttitude
 from rsolc.errors import InputError
 from rsolc.fit.refine import RefineSettings, praxis_seed
-from rsolc.fit.swarm import SwarmSettings, run_swarm
+from rsolc.fit.swarm import SwarmSettings, swarm_candidates
 from rsolc.physics.registry import EffectSetting
 from rsolc.pipeline import Geometry, expected_curves
 from rsolc.radiometry.profiles import Site, Telescope
@@ -238,14 +238,27 @@ def profiled_gain(counts: F64, mu: F64, var: F64) -> F64:
     return np.asarray(np.clip(g, 1.0 / GAIN_SPAN, GAIN_SPAN))
 
 
+def _clamped_z2(a: F64) -> F64:
+    """E[z² | z < a] of a standard normal z: 1 − a φ(a)/Φ(a) (φ/Φ through logs)."""
+    from scipy.special import log_ndtr
+
+    a = np.asarray(a, dtype=np.float64)
+    ratio = np.exp(-0.5 * a * a - 0.5 * math.log(2.0 * math.pi) - log_ndtr(a))
+    return np.asarray(1.0 - a * ratio)
+
+
 def neg2_log_likelihood(
     counts: F64, mu: F64, var: F64, gain: F64, full_scale: float = math.inf
 ) -> tuple[F64, F64]:
     """(−2 ln L, χ²) per row at the given gains, gaps skipped.
 
     Counts at 0 or at the ADC's ``full_scale`` are censored (Eq. 27 clamps the
-    draw): their likelihood is the probability of the clamp, Φ((½ − μ)/σ) or
-    Φ((μ − full_scale + ½)/σ), and their χ² term the one-sided residual.
+    draw): their likelihood is the probability of the clamp, Φ(a) with
+    a = (½ − μ)/σ or (μ − full_scale + ½)/σ, and their χ² term the expected
+    z² of a clamped draw, E[z² | z < a] = 1 − a φ(a)/Φ(a), so that χ² per
+    sample has mean 1 at the true model however many samples are clamped
+    (a one-sided residual, 0 for most clamped samples, made χ²/dof about
+    1 − the clamped share; docs/physics.md §20).
     """
     from scipy.special import log_ndtr
 
@@ -260,8 +273,10 @@ def neg2_log_likelihood(
     r2 = np.where(free, (counts - model) ** 2 / v, 0.0)
     z_low = (0.5 - model) / sd
     z_high = (model - full_scale + 0.5) / sd
-    r2 = r2 + np.where(low, np.maximum(-z_low, 0.0) ** 2, 0.0)
-    r2 = r2 + np.where(high, np.maximum(-z_high, 0.0) ** 2, 0.0)
+    for clamped, z in ((low, z_low), (high, z_high)):
+        if clamped.any():
+            m = np.broadcast_to(clamped, r2.shape)
+            r2[m] += _clamped_z2(np.broadcast_to(z, r2.shape)[m])
     chi2 = r2.sum(axis=-1)
     neg2 = np.where(free, (counts - model) ** 2 / v + np.log(v), 0.0)
     neg2 = neg2 - 2.0 * np.where(low, log_ndtr(z_low), 0.0)
@@ -363,6 +378,10 @@ def _initial_positions(
 N_PHASES = 24
 #: The swarm stage works on about this many samples (every k-th).
 COARSE_SAMPLES = 300
+#: Distinct optima of each swarm screened by a short refinement (1: its best only).
+CANDIDATES = 3
+#: Evaluations of each screening refinement (on the coarse curve).
+SCREEN_EVALUATIONS = 400
 
 
 def _turn(axis: F64, angle: F64) -> F64:
@@ -442,6 +461,18 @@ def _from_phase_space(form: Form, u: F64, phase: int) -> F64:
     return np.concatenate([rotvec_of(r0), [u[0], u[1]], u[4:]])
 
 
+def _start(
+    problem: CurveProblem, coarse: CurveProblem, form: Form, u: F64, lo_g: F64, hi_g: F64
+) -> F64:
+    """A refinement start (search vector and log10 gain) from a phase-space row:
+    its best phase on the coarse curve, its profiled gain on the full one."""
+    _, phase = _phase_costs(coarse, form, u[None, :])
+    best = np.clip(_from_phase_space(form, u, int(phase[0])), lo_g[:-1], hi_g[:-1])
+    mu, var = _model_at(problem, form, best)
+    g0 = float(profiled_gain(problem.data.counts[None, :], mu, var)[0])
+    return np.asarray(np.clip(np.concatenate([best, [math.log10(g0)]]), lo_g, hi_g))
+
+
 def fit_form(
     problem: CurveProblem,
     form: Form,
@@ -473,7 +504,7 @@ def fit_form(
         def objective(us: F64) -> F64:
             return _phase_costs(coarse, form, np.asarray(us))[0]
 
-        _, best_phase = run_swarm(
+        _, candidates = swarm_candidates(
             objective,
             plo,
             phi,
@@ -482,15 +513,34 @@ def fit_form(
             run=run,
             stream=f"curve-{form.kind}",
             init_pos=init,
+            count=CANDIDATES,
         )
         evaluations += settings.particles * settings.iterations * N_PHASES
-        _, phase = _phase_costs(coarse, form, best_phase[None, :])
-        best = np.clip(_from_phase_space(form, best_phase, int(phase[0])), lo, hi)
-        mu, var = _model_at(problem, form, best)
-        g0 = float(profiled_gain(problem.data.counts[None, :], mu, var)[0])
-        x0 = np.concatenate([best, [math.log10(g0)]])
         lo_g = np.concatenate([lo, [-math.log10(GAIN_SPAN)]])
         hi_g = np.concatenate([hi, [math.log10(GAIN_SPAN)]])
+        starts = [_start(problem, coarse, form, u, lo_g, hi_g) for u in candidates]
+        x0 = starts[0]
+        if len(starts) > 1 and ref.enabled:
+            # Screen the swarm's distinct optima by a short refinement on the
+            # coarse curve; the best goes on to the full refinement.
+            def coarse_one(x: F64) -> float:
+                return float(_costs(coarse, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])
+
+            screened = []
+            for k, xs in enumerate(starts):
+                r = _core.refine_praxis(
+                    coarse_one,
+                    xs,
+                    lo_g,
+                    hi_g,
+                    1e-4,
+                    1e-6,
+                    SCREEN_EVALUATIONS,
+                    praxis_seed(seed, run * CANDIDATES + k, f"curve-{form.kind}-screen"),
+                )
+                evaluations += int(r["evaluations"])
+                screened.append((float(r["value"]), np.asarray(r["x"])))
+            x0 = min(screened, key=lambda v: v[0])[1]
 
         def one(x: F64) -> float:
             return float(_costs(problem, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])

@@ -78,14 +78,59 @@ def run_swarm(
     (float, ndarray)
         The best cost and the best position.
     """
+    costs, positions = swarm_candidates(
+        objective,
+        lower,
+        upper,
+        settings,
+        seed=seed,
+        run=run,
+        stream=stream,
+        init_pos=init_pos,
+        count=1,
+    )
+    return float(costs[0]), positions[0]
+
+
+def swarm_candidates(
+    objective: Callable[[F64], F64],
+    lower: F64,
+    upper: F64,
+    settings: SwarmSettings,
+    *,
+    seed: int,
+    run: int,
+    stream: str,
+    init_pos: F64 | None = None,
+    count: int = 1,
+    min_separation: float = 0.05,
+) -> tuple[F64, F64]:
+    """:func:`run_swarm`, returning up to ``count`` distinct optima, best first:
+    the global best, then the particles' personal bests in order of cost, each
+    kept only if it lies at least ``min_separation`` of the box's size (per
+    coordinate, max norm) from every one kept before — starts for local
+    refinement in other basins. Costs (k,) and positions (k, D)."""
     pyswarms: object = import_pyswarms()
+    lo, hi = np.asarray(lower, dtype=np.float64), np.asarray(upper, dtype=np.float64)
     with seeded_global_numpy(seed, run, stream):
         optimizer = pyswarms.single.GlobalBestPSO(  # type: ignore[attr-defined]
             n_particles=settings.particles,
-            dimensions=int(np.asarray(lower).size),
+            dimensions=int(lo.size),
             options={"c1": settings.c1, "c2": settings.c2, "w": settings.w},
-            bounds=(lower, upper),
+            bounds=(lo, hi),
             init_pos=init_pos,
         )
         cost, best = optimizer.optimize(objective, iters=settings.iterations, verbose=False)
-    return float(cost), np.asarray(best, dtype=np.float64)
+    costs = [float(cost)]
+    kept = [np.asarray(best, dtype=np.float64)]
+    if count > 1:
+        scale = np.where(hi > lo, hi - lo, 1.0)
+        pc = np.asarray(optimizer.swarm.pbest_cost, dtype=np.float64)
+        pp = np.asarray(optimizer.swarm.pbest_pos, dtype=np.float64)
+        for i in np.argsort(pc, kind="stable"):
+            if len(kept) >= count:
+                break
+            if all(np.max(np.abs(pp[i] - k) / scale) >= min_separation for k in kept):
+                costs.append(float(pc[i]))
+                kept.append(pp[i])
+    return np.asarray(costs), np.asarray(kept)

@@ -111,9 +111,19 @@ class Classifier:
         if self.time_symmetric:
             back = np.asarray(x)[:, ::-1, :].copy()
             if lengths is not None:
+                # The tail past the recording holds its last value (as the gap
+                # filling of prepare leaves it), the mask channel stays 0.
+                mask = (
+                    self.preprocessing.channels.index("mask")
+                    if ("mask" in self.preprocessing.channels)
+                    else None
+                )
                 for i, k in enumerate(lengths):
-                    back[i] = x[i]
-                    back[i, :k] = x[i, k - 1 :: -1] if k > 0 else back[i, :0]
+                    if 0 < k < x.shape[1]:
+                        back[i, :k] = x[i, k - 1 :: -1]
+                        back[i, k:] = back[i, k - 1]
+                        if mask is not None:
+                            back[i, k:, mask] = x[i, k:, mask]
             back_p = self.forward(back, threads)
             p = 0.5 * (p + back_p[:, mirrored_labels(self.class_names)])
         if not np.all(np.isfinite(p)):
@@ -183,12 +193,18 @@ class Classifier:
         inputs, lengths, kept = [], [], []
         problem: InputError | None = None
         for start in starts:
-            counts = resample(t, raw_counts, pre, start=start)[None, :]
-            series = {k: resample(t, v, pre, start=start)[None, :] for k, v in sources.items()}
             try:
+                counts = resample(t, raw_counts, pre, start=start)[None, :]
+                series = {}
+                for k, v in sources.items():
+                    try:
+                        series[k] = resample(t, v, pre, start=start)[None, :]
+                    except InputError as exc:
+                        raise InputError(f"column {k!r}: {exc.message}") from None
                 inputs.append(prepare(counts, pre, series))
             except InputError as exc:
-                problem = InputError(exc.message, path=rec.source)
+                at = f"the window at {start:.0f} s: " if len(starts) > 1 else ""
+                problem = InputError(at + exc.message, path=rec.source)
                 continue
             grid = start + np.arange(pre.length) / pre.rate_hz
             lengths.append(int(np.sum(grid <= t[-1] + half_step)))
@@ -199,7 +215,7 @@ class Classifier:
         x = np.concatenate(inputs)
         if not np.all(np.isfinite(x)):
             raise InputError("the prepared curve is not finite", path=rec.source)
-        return Windows(x, np.array(lengths, dtype=np.int64), np.array(kept), span)
+        return Windows(x, np.array(lengths, dtype=np.int64), np.array(kept), span, len(starts))
 
     def classify(self, rec: Any, threads: int = 0) -> dict[str, Any]:
         """Class and probabilities of one recording (the mean over its windows).
@@ -221,6 +237,7 @@ class Classifier:
                 {"start_s": float(s), "class": self.class_names[int(np.argmax(q))]}
                 for s, q in zip(w.starts_s, per, strict=True)
             ],
+            "windows_dropped": w.n_cut - len(w.starts_s),
             "model": str(self.path),
         }
 
@@ -233,6 +250,7 @@ class Windows:
     lengths: NDArray[np.int64]  # grid samples of each window inside the recording
     starts_s: F64  # each window's start, s from the first sample
     span_s: float
+    n_cut: int  # windows cut, including any dropped for too few observed samples
 
 
 def _check_information(time_s: F64, counts: F64, pre: Preprocessing, source: Any) -> None:

@@ -204,7 +204,9 @@ def random_crops(
 
 def resample(time_s: F64, values: F64, pre: Preprocessing, *, start: float | None = None) -> F64:
     """Values on the model's grid (length samples at rate_hz from ``start``,
-    default the first sample), by linear interpolation. A grid point farther
+    default the first sample), by linear interpolation (a recording with three
+    or more samples per grid step: the mean of its samples in each grid cell,
+    empty cells gaps). A grid point farther
     from the nearest observed sample than three quarters of the recording's
     cadence (at least half the model's step) is a gap (NaN): inside a
     recorded gap, between two samples of a hole in the times, or past the end.
@@ -215,8 +217,18 @@ def resample(time_s: F64, values: F64, pre: Preprocessing, *, start: float | Non
     if ok.sum() < 2:
         raise InputError("fewer than 2 observed samples")
     seen = time_s[ok]
-    out = np.interp(grid, seen, values[ok])
     cadence = float(np.median(np.diff(time_s))) if time_s.size > 1 else 1.0 / pre.rate_hz
+    if cadence <= (1.0 + 1e-6) / (3.0 * pre.rate_hz):
+        # Three or more samples per grid step: the mean of the samples in each
+        # grid cell (as a longer exposure would record), not one of them.
+        edges = t0 + (np.arange(pre.length + 1) - 0.5) / pre.rate_hz
+        cell = np.searchsorted(edges, seen, side="right") - 1
+        inside = (cell >= 0) & (cell < pre.length)
+        total = np.bincount(cell[inside], weights=values[ok][inside], minlength=pre.length)
+        n = np.bincount(cell[inside], minlength=pre.length)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.asarray(np.where(n > 0, total / np.maximum(n, 1), np.nan), dtype=np.float64)
+    out = np.interp(grid, seen, values[ok])
     reach = max(0.75 * cadence, 0.5 / pre.rate_hz) + 1e-9
     j = np.clip(np.searchsorted(seen, grid), 1, seen.size - 1)
     nearest = np.minimum(np.abs(grid - seen[j - 1]), np.abs(seen[j] - grid))

@@ -27,7 +27,14 @@ from rsolc.errors import InputError
 from rsolc.fileio import atomic_output, check_new_output, sha256_file
 from rsolc.ml.architectures import ARCH_CHANNELS, Hyper, build_model, default_hyper
 from rsolc.ml.classifier import exported_path, mirrored_labels, sidecar_path
-from rsolc.ml.preprocess import Preprocessing, prepare, random_crops, random_gaps
+from rsolc.ml.preprocess import (
+    MIN_WINDOW_S,
+    Preprocessing,
+    cut_windows,
+    prepare,
+    random_crops,
+    random_gaps,
+)
 from rsolc.pipeline import redraw_noise
 from rsolc.rng import generator
 
@@ -385,7 +392,8 @@ def attach_reference(model_path: str | Path, dataset: str | Path, *, seed: int =
     probabilities that :mod:`rsolc.ml.ood` compares recordings with.
 
     Computed on up to REFERENCE_CURVES curves of the dataset's training split
-    (drawn with ``seed``) as classify would see them, through the exported
+    (drawn with ``seed``) as the model saw them in training (a model trained
+    on crops: that share cut to 20–120 s windows), through the exported
     network (so the model must be exported).
     """
     from rsolc.dataset.store import read_dataset
@@ -399,9 +407,24 @@ def attach_reference(model_path: str | Path, dataset: str | Path, *, seed: int =
     idx = np.sort(rng.choice(train_idx, min(REFERENCE_CURVES, train_idx.size), replace=False))
     counts = np.asarray(data.counts[idx], dtype=np.float64)
     pre = clf.preprocessing
-    p = clf.probabilities(prepare(counts, pre, pre.dataset_series(data, idx)))
+    series = pre.dataset_series(data, idx)
     mag = np.asarray(data.series("magnitude")[idx], dtype=np.float64)
-    ref = reference_statistics(counts, np.where(np.isfinite(mag), mag, np.nan), p.max(axis=1))
+    mag = np.where(np.isfinite(mag), mag, np.nan)
+    lengths = np.full(idx.size, counts.shape[1])
+    crop = float(clf.meta.get("hyper", {}).get("crop_fraction", 0.0))
+    if crop > 0.0:
+        # As the model saw them in training: that share cut to 20–120 s windows.
+        shortest = min(counts.shape[1], round(MIN_WINDOW_S * pre.rate_hz))
+        for i in np.flatnonzero(rng.uniform(size=idx.size) < crop):
+            keep = int(rng.integers(shortest, counts.shape[1] + 1))
+            start = np.array([int(rng.integers(0, counts.shape[1] - keep + 1))])
+            if np.isfinite(counts[i, start[0] : start[0] + keep]).sum() < pre.min_samples:
+                continue
+            for a in (counts, mag, *series.values()):
+                a[i] = cut_windows(a[i : i + 1], start, keep)[0]
+            lengths[i] = keep
+    p = clf.probabilities(prepare(counts, pre, series), lengths=lengths)
+    ref = reference_statistics(counts, mag, p.max(axis=1))
     ref["dataset"] = Path(dataset).name
     side = sidecar_path(model_path)
     meta = json.loads(side.read_text(encoding="utf-8"))
