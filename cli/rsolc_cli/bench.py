@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import click
 
-from rsolc_cli.options import maneuver_option, overwrite_option, quiet_option, seed_option
+from rsolc_cli.options import (
+    maneuver_option,
+    overwrite_option,
+    quiet_option,
+    search_options,
+    seed_option,
+)
 
 
 @click.group()
@@ -30,9 +36,7 @@ def bench() -> None:
     metavar="ADDRESS",
     help="Fit on an existing dask.distributed scheduler (tcp://host:port) instead.",
 )
-@click.option("--swarms", default=3, show_default=True, type=click.IntRange(1, 50))
-@click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))
-@click.option("--iterations", default=60, show_default=True, type=click.IntRange(1, 100_000))
+@search_options
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
 @overwrite_option()

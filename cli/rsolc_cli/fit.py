@@ -18,6 +18,7 @@ from rsolc_cli.options import (
     overwrite_option,
     physics_option,
     quiet_option,
+    search_options,
     seed_option,
     site_option,
     swarm_options,
@@ -287,11 +288,7 @@ def _echo_fit(best: FitResult) -> None:
 @telescope_option(help="Telescope profile (default: the recording's, else the shipped one).")
 @mesh_option(help="Mesh (default: the recording's, else the shipped CubeSat).")
 @materials_option(help="Material table (default: the recording's, else Table 2).")
-@click.option(
-    "--swarms", default=3, show_default=True, type=click.IntRange(1, 50), help="Independent swarms."
-)
-@click.option("--particles", default=40, show_default=True, type=click.IntRange(2, 10_000))
-@click.option("--iterations", default=60, show_default=True, type=click.IntRange(1, 100_000))
+@search_options
 @seed_option()
 @click.option(
     "--json",

@@ -69,6 +69,22 @@ def json_option(help: str = "Print the results as JSON.") -> Callable[[FC], FC]:
     return click.option("--json", "as_json", is_flag=True, help=help)
 
 
+def search_options(f: FC) -> FC:
+    """``--swarms``, ``--particles``, ``--iterations``: fit-curve's global search
+    (defaults: rsolc.fit.defaults)."""
+    from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
+
+    for name, default, lo, hi, what in (
+        ("--iterations", CURVE_ITERATIONS, 1, 100_000, "Iterations of each swarm."),
+        ("--particles", CURVE_PARTICLES, 2, 10_000, "Particles of each swarm."),
+        ("--swarms", CURVE_SWARMS, 1, 50, "Independent swarms, each refined by PRAXIS."),
+    ):
+        f = click.option(
+            name, default=default, show_default=True, type=click.IntRange(lo, hi), help=what
+        )(f)
+    return f
+
+
 def track_options(f: FC) -> FC:
     """``--track`` and ``--channel`` (parameters ``track``, ``channel``): which
     track of a Mini-MegaTORTORA file, and whether to keep one camera."""

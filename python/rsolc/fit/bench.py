@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
 from rsolc.vocabulary import CLASS_NAMES
 
 #: Ratios counted as a period alias of the true rate.
@@ -159,9 +160,9 @@ def bench_fit_curve(
     classes: Sequence[str],
     *,
     workers: int = 1,
-    swarms: int = 3,
-    particles: int = 40,
-    iterations: int = 60,
+    swarms: int = CURVE_SWARMS,
+    particles: int = CURVE_PARTICLES,
+    iterations: int = CURVE_ITERATIONS,
     scheduler: str | None = None,
     on_result: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from rsolc.attitude.maneuvers import KIND_CLASS, Maneuver
 from rsolc.attitude.models import FixedAxisAttitude
 from rsolc.errors import InputError
+from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
 from rsolc.fit.refine import RefineSettings, praxis_seed
 from rsolc.fit.swarm import SwarmSettings, swarm_candidates
 from rsolc.physics.registry import EffectSetting
@@ -478,7 +479,7 @@ def fit_form(
     form: Form,
     *,
     seed: int = 0,
-    swarms: int = 3,
+    swarms: int = CURVE_SWARMS,
     swarm: SwarmSettings | None = None,
     refine: RefineSettings | None = None,
 ) -> FitResult:
@@ -486,7 +487,7 @@ def fit_form(
     refined by PRAXIS (attitude, form parameters and log10 gain together)."""
     from rsolc import _core
 
-    settings = swarm or SwarmSettings(particles=40, iterations=60)
+    settings = swarm or SwarmSettings(particles=CURVE_PARTICLES, iterations=CURVE_ITERATIONS)
     ref = refine or RefineSettings(max_evaluations=3000, xtol_rel=1e-8, ftol_rel=1e-12)
     from rsolc.rng import generator
 
@@ -673,7 +674,7 @@ def fit_curve(
     classes: Sequence[str],
     *,
     seed: int = 0,
-    swarms: int = 3,
+    swarms: int = CURVE_SWARMS,
     swarm: SwarmSettings | None = None,
     refine: RefineSettings | None = None,
 ) -> tuple[dict[str, Any], FitResult]:
