@@ -135,7 +135,8 @@ def evaluate(
     counts = data.counts[test].astype(np.float64)
     truth = data.labels[test].astype(np.int64)
     series = clf.preprocessing.dataset_series(data, test)
-    pred = np.argmax(clf.probabilities(prepare(counts, clf.preprocessing, series)), axis=1)
+    p_test = clf.probabilities(prepare(counts, clf.preprocessing, series))
+    pred = np.argmax(p_test, axis=1)
     result = score(
         truth, pred, names, data.meta("peak_snr")[test], data.meta("n_magnitude_peaks")[test]
     )
@@ -146,6 +147,16 @@ def evaluate(
         "accuracy": _accuracy(truth, pred_gap),
         "drop_points": 100 * (result["accuracy"] - _accuracy(truth, pred_gap)),
     }
+    if clf.meta.get("reference"):
+        from rsolc.ml.ood import flagged_share
+
+        mag = np.asarray(data.series("magnitude")[test], dtype=np.float64)
+        result["flagged_unlike_training"] = flagged_share(
+            counts,
+            np.where(np.isfinite(mag), mag, np.nan),
+            p_test,
+            clf.meta["reference"],
+        )
     result["by_length"] = accuracy_by_length(
         clf, counts, truth, series, names, lengths_s, generator(seed, 0, "evaluation-windows")
     )

@@ -209,4 +209,31 @@ def flags(
     return out
 
 
-__all__ = ["curve_features", "flags", "reference_statistics"]
+def flagged_share(
+    counts: F64, magnitude: F64 | None, probabilities: F64, reference: Mapping[str, Any]
+) -> dict[str, float]:
+    """Share of curves (N, T) of the training configuration that :func:`flags`
+    would flag, per flag and ``any`` (the false-alarm rate on curves like the
+    training ones; cadence and length are theirs, so never flagged)."""
+    from types import SimpleNamespace
+
+    n = len(counts)
+    hits: dict[str, int] = {"any": 0}
+    for i in range(n):
+        series = {} if magnitude is None else {"magnitude": magnitude[i]}
+        rec = SimpleNamespace(time_s=np.array([0.0]), counts=counts[i], series=series)
+        names = {f"c{k}": float(v) for k, v in enumerate(probabilities[i])}
+        found = flags(
+            rec,
+            {"probabilities": names, "span_s": math.inf},
+            reference,
+            rate_hz=1.0,
+            shortest_trained_s=0.0,
+        )
+        for f in found:
+            hits[f["flag"]] = hits.get(f["flag"], 0) + 1
+        hits["any"] += bool(found)
+    return {k: v / max(n, 1) for k, v in hits.items()}
+
+
+__all__ = ["curve_features", "flagged_share", "flags", "reference_statistics"]
