@@ -292,7 +292,7 @@ def read_mmt_native(path: Path, text: str) -> list[_Track]:
 
 def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]) -> list[_Track]:
     """The tracks of a CARA-derived MMT CSV (comma-separated, header at ``header_at``)."""
-    from rsolc.dataset.recording import _fields
+    from rsolc.dataset.recording import csv_data_rows
 
     missing = [c for c in CARA_COLUMNS if c not in names]
     if missing:
@@ -304,19 +304,7 @@ def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]
         )
     col = {n: names.index(n) for n in names}
     tracks: dict[tuple[str, str], _Track] = {}
-    for k in range(header_at + 1, len(lines)):
-        raw = lines[k]
-        if not raw.strip() or raw.lstrip().startswith("#"):
-            continue
-        number = k + 1
-        fields = _fields(raw)
-        if len(fields) != len(names):
-            raise InputError(
-                f"expected {len(names)} comma-separated values (as in the header), "
-                f"got {len(fields)}",
-                path=path,
-                line=number,
-            )
+    for number, fields in csv_data_rows(path, lines, header_at, len(names)):
 
         def cell(name: str, fields: list[tuple[str, int]] = fields) -> tuple[str, int]:
             return fields[col[name]]

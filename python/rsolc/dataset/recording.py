@@ -17,7 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -813,6 +813,26 @@ def _read_csv(
     return rec, numbers, raw_times
 
 
+def csv_data_rows(
+    path: Path, lines: list[str], header_at: int, n_fields: int
+) -> Iterator[tuple[int, list[tuple[str, int]]]]:
+    """(line number, fields with their columns) of each data row of a CSV after
+    the header at ``header_at``; blank and ``#`` lines skipped; a row without
+    ``n_fields`` fields is an error naming its line."""
+    for k in range(header_at + 1, len(lines)):
+        text = lines[k]
+        if not text.strip() or text.lstrip().startswith("#"):
+            continue
+        fields = _fields(text)
+        if len(fields) != n_fields:
+            raise InputError(
+                f"expected {n_fields} comma-separated values (as in the header), got {len(fields)}",
+                path=path,
+                line=k + 1,
+            )
+        yield k + 1, fields
+
+
 def _csv_rows(
     path: Path, lines: list[str], header_at: int, names: list[str], wanted: list[str]
 ) -> tuple[list[str], dict[str, list[float]], list[int]]:
@@ -824,19 +844,7 @@ def _csv_rows(
     raw_times: list[str] = []
     values: dict[str, list[float]] = {c: [] for c in wanted}
     numbers: list[int] = []
-    for k in range(header_at + 1, len(lines)):
-        line_text = lines[k]
-        if not line_text.strip() or line_text.lstrip().startswith("#"):
-            continue
-        number = k + 1
-        fields = _fields(line_text)
-        if len(fields) != len(names):
-            raise InputError(
-                f"expected {len(names)} comma-separated values (as in the header), "
-                f"got {len(fields)}",
-                path=path,
-                line=number,
-            )
+    for number, fields in csv_data_rows(path, lines, header_at, len(names)):
         t_raw, t_col = fields[i_time]
         if not t_raw:
             raise InputError("time is empty", path=path, line=number, column=t_col)
