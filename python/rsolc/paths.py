@@ -33,4 +33,4 @@ def model_path(*parts: str) -> Path:
 
 
 DEFAULT_MODEL = "rsolc.keras"  # needs the geometry columns of an ECSV recording
-FALLBACK_MODEL = "paper.keras"  # counts alone
+FALLBACK_MODEL = "counts.keras"  # counts (or magnitudes) and the gap mask alone

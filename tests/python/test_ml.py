@@ -197,7 +197,7 @@ def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
     res = run("classify", *map(str, samples), "--json")
     assert res.returncode == 0, res.stderr
     rows = json.loads(res.stdout)
-    assert [Path(r["model"]).name for r in rows] == ["rsolc.keras"] * 4 + ["paper.keras"] * 4
+    assert [Path(r["model"]).name for r in rows] == ["rsolc.keras"] * 4 + ["counts.keras"] * 4
     for r in rows:
         assert r["class"] in r["probabilities"]
         assert abs(sum(r["probabilities"].values()) - 1.0) < 1e-9

@@ -449,8 +449,9 @@ def candidate_classifiers(model: str | Path | None = None) -> tuple[Classifier, 
     tuple of Classifier
         ``model`` alone if given; else the shipped rsolc network
         (:data:`rsolc.paths.DEFAULT_MODEL`, which needs the geometry columns of
-        an ECSV recording) and then the paper's network
-        (:data:`rsolc.paths.FALLBACK_MODEL`, counts alone).
+        an ECSV recording) and then the counts network
+        (:data:`rsolc.paths.FALLBACK_MODEL`: counts or magnitudes and the gap
+        mask alone, for plain CSVs and MMT tracks).
 
     Raises
     ------
