@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import click
 
 from rsolc_cli.options import (
     maneuver_option,
+    materials_option,
+    mesh_option,
     overwrite_option,
     quiet_option,
     search_options,
@@ -68,21 +72,7 @@ def bench_fit_curve_cmd(
       rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2 --json b.json
       rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786
     """
-    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
-
-    check_distinct_outputs(json_out, plot_out)
-    if scheduler is not None:
-        from rsolc_cli.simulate import check_scheduler
-
-        check_scheduler(scheduler)
-    for path in (json_out, plot_out):
-        if path is not None:
-            check_output(path, overwrite=overwrite)
-    if plot_out is not None:
-        check_plot_suffix(plot_out)
-    import json
-
-    from rsolc.fileio import atomic_output
+    _check_outputs(json_out, plot_out, scheduler, overwrite)
     from rsolc.fit.bench import bench_fit_curve
     from rsolc.fit.curve import FORMS
 
@@ -125,12 +115,167 @@ def bench_fit_curve_cmd(
             f"p90 {t['omega0_rel_error_p90']:.1%}, within 5 % {t['share_within_5pct']:.0%}, "
             f"at an alias {t['share_at_alias']:.0%}"
         )
-    if json_out is not None:
-        with atomic_output(json_out) as tmp:
-            tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-        click.echo(f"wrote {json_out}")
+    _write_json(result, json_out)
     if plot_out is not None:
         from rsolc.plots.fit import plot_fit_bench
 
         plot_fit_bench(result, plot_out)
         click.echo(f"wrote {plot_out}")
+
+
+@bench.command("diagnose")
+@click.option("-n", "n_recordings", default=20, show_default=True, type=click.IntRange(1, 100_000))
+@seed_option()
+@click.option(
+    "--attitude",
+    type=click.Choice(["metadata", "fit"]),
+    default="metadata",
+    show_default=True,
+    help="Keep each recording's true attitude, or fit it blind (fit-curve, its true class).",
+)
+@click.option(
+    "--workers", default=1, show_default=True, type=click.IntRange(1, 64), help="Local processes."
+)
+@click.option(
+    "--scheduler",
+    default=None,
+    metavar="ADDRESS",
+    help="Diagnose on an existing dask.distributed scheduler (tcp://host:port) instead.",
+)
+@mesh_option(help="Satellite mesh of every recording (default: the 1.5U CubeSat).")
+@materials_option()
+@click.option(
+    "--max-sun-altitude",
+    "max_sun_altitude_deg",
+    default=-12.0,
+    show_default=True,
+    type=click.FloatRange(-90.0, 0.0),
+    help="Passes with the Sun below this altitude at the site, deg (the dataset's default).",
+)
+@search_options
+@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
+@click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
+@overwrite_option()
+@quiet_option()
+def bench_diagnose_cmd(
+    n_recordings: int,
+    seed: int,
+    attitude: str,
+    workers: int,
+    scheduler: str | None,
+    mesh: str | None,
+    materials: str | None,
+    max_sun_altitude_deg: float,
+    swarms: int,
+    particles: int,
+    iterations: int,
+    json_out: str | None,
+    plot_out: str | None,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
+    """Diagnose N recordings, each with one concealed effect, none, or a foreign one.
+
+    Recording i carries, in turn, each registered effect, none, and a thin
+    cloud (outside the registry), at a strength drawn from the effect's
+    realistic range and kept only where it is invisible sample by sample yet
+    detectable (docs/physics.md §22). Reports the confusion matrix, the false
+    alarms on "none" with their 95 % interval, parameter recovery, chi2/dof
+    after against the true model's, the located intervals' overlap (IoU) and
+    identification against detectability.
+
+    \b
+    Example:
+      rsolc bench diagnose -n 40 --seed 3 --workers 2 --json d.json --plot d.png
+      rsolc bench diagnose -n 20 --seed 3 --mesh data/meshes/box_wing.obj --max-sun-altitude -6
+      rsolc bench diagnose -n 200 --seed 3 --attitude fit --scheduler tcp://10.0.0.5:8786
+    """
+    _check_outputs(json_out, plot_out, scheduler, overwrite)
+    from rsolc.fit.diagnose_bench import bench_diagnose
+
+    def say(row: dict[str, object]) -> None:
+        if quiet:
+            return
+        if not row["concealed"]:
+            click.echo(
+                f"  recording {row['index']}: {row['case']}: no draw in {-int(row['attempts'])} "  # type: ignore[call-overload]
+                "was concealed and detectable (left out)",
+                err=True,
+            )
+            return
+        click.echo(
+            f"  recording {row['index']}: {row['case']} -> {row['diagnosed']}, "
+            f"detectability {row['detectability']:.0f}, chi2/dof "
+            f"{row['chi2_dof_before']:.2f} -> {row['chi2_dof_after']:.2f} "
+            f"({row['seconds']:.0f} s)",
+            err=True,
+        )
+
+    result = bench_diagnose(
+        n_recordings,
+        seed,
+        attitude=attitude,
+        workers=workers,
+        scheduler=scheduler,
+        search=(swarms, particles, iterations),
+        mesh=mesh,
+        materials=materials,
+        max_sun_altitude_deg=max_sun_altitude_deg,
+        on_result=say,
+    )
+    for line in _diagnose_summary(result):
+        click.echo(line)
+    _write_json(result, json_out)
+    if plot_out is not None:
+        from rsolc.plots.diagnose import plot_diagnose_bench
+
+        plot_diagnose_bench(result, plot_out)
+        click.echo(f"wrote {plot_out}")
+
+
+def _diagnose_summary(result: dict[str, Any]) -> list[str]:
+    """bench diagnose's readable summary."""
+    out = []
+    for name, c in result["per_case"].items():
+        acc = "n/a" if c["accuracy"] is None else f"{c['accuracy']:.0%}"
+        out.append(
+            f"{name:<16} {c['correct']}/{c['concealed']} identified ({acc}) of "
+            f"{c['recordings']} recordings"
+        )
+    fa, ci = result["false_alarm_rate_none"], result["false_alarm_rate_none_95"]
+    if fa is not None:
+        out.append(f"false alarms on none: {fa:.0%} (95 % interval {ci[0]:.0%}-{ci[1]:.0%})")
+    if result["seconds_per_diagnosis_median"] is not None:
+        out.append(f"{result['seconds_per_diagnosis_median']:.0f} s per diagnosis (median)")
+    return out
+
+
+def _check_outputs(
+    json_out: str | None, plot_out: str | None, scheduler: str | None, overwrite: bool
+) -> None:
+    """A bench's outputs and scheduler are usable, before any work."""
+    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+
+    check_distinct_outputs(json_out, plot_out)
+    if scheduler is not None:
+        from rsolc_cli.simulate import check_scheduler
+
+        check_scheduler(scheduler)
+    for path in (json_out, plot_out):
+        if path is not None:
+            check_output(path, overwrite=overwrite)
+    if plot_out is not None:
+        check_plot_suffix(plot_out)
+
+
+def _write_json(result: dict[str, Any], json_out: str | None) -> None:
+    """The bench's JSON, written atomically."""
+    if json_out is None:
+        return
+    import json
+
+    from rsolc.fileio import atomic_output
+
+    with atomic_output(json_out) as tmp:
+        tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
+    click.echo(f"wrote {json_out}")

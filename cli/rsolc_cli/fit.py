@@ -5,29 +5,29 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import click
 
 from rsolc_cli.options import (
     MAX_COUNT,
+    baseline_physics_option,
     json_option,
     maneuver_option,
-    materials_option,
-    mesh_option,
     overwrite_option,
     physics_option,
     quiet_option,
+    recording_model_options,
     search_options,
     seed_option,
-    site_option,
     swarm_options,
-    telescope_option,
     track_options,
 )
 
 if TYPE_CHECKING:
+    from rsolc.dataset.recording import Recording
     from rsolc.fit.brdf import FitBounds, FitResult, FitSettings
+    from rsolc.fit.curve import CurveProblem
     from rsolc.physics import EffectSetting
     from rsolc.reflectance.measurements import BrdfMeasurements
 
@@ -282,12 +282,7 @@ def _echo_fit(best: FitResult) -> None:
 @click.argument("recording", type=click.Path(dir_okay=False))
 @maneuver_option("The class to fit; auto fits every class and ranks them by BIC.")
 @physics_option
-@click.option("--tle", type=click.Path(dir_okay=False), default=None, help="TLE file (plain CSV).")
-@click.option("--norad", type=click.IntRange(1, 999_999_999), default=None, help="Object in --tle.")
-@site_option(help="Site profile (default: the recording's).")
-@telescope_option(help="Telescope profile (default: the recording's, else the shipped one).")
-@mesh_option(help="Mesh (default: the recording's, else the shipped CubeSat).")
-@materials_option(help="Material table (default: the recording's, else Table 2).")
+@recording_model_options
 @search_options
 @seed_option()
 @click.option(
@@ -347,30 +342,14 @@ def fit_curve_cmd(
       rsolc fit-curve curve.ecsv --maneuver tumbling --json fit.json --plot fit.png
       rsolc fit-curve track.csv --tle sat.tle --site site.toml --maneuver auto
     """
-    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
-
-    check_distinct_outputs(json_out, output, plot_out)
-    for path in (json_out, output, plot_out):
-        if path is not None:
-            check_output(path, overwrite=overwrite, inputs=(recording,))
-    if plot_out is not None:
-        check_plot_suffix(plot_out)
-    from rsolc.dataset.recording import read_recording, write_recording
+    _check_curve_outputs(recording, json_out, output, plot_out, overwrite=overwrite)
+    from rsolc.dataset.recording import write_recording
     from rsolc.fileio import atomic_output
-    from rsolc.fit.curve import FORMS, fit_curve, fitted_recording, problem_from_recording
+    from rsolc.fit.curve import FORMS, fit_curve, fitted_recording
     from rsolc.fit.swarm import SwarmSettings
 
-    rec = read_recording(recording, track=track, channel=channel)
-    problem = problem_from_recording(
-        rec,
-        tle=tle,
-        norad=norad,
-        site=site,
-        telescope=telescope,
-        mesh=mesh,
-        materials=materials,
-        effects=effects,
-        warn=lambda text: click.echo(f"rsolc: warning: {text}", err=True),
+    rec, problem = _recording_problem(
+        recording, track, channel, tle, norad, site, telescope, mesh, materials, effects
     )
     classes = list(FORMS) if maneuver == "auto" else [maneuver]
     result, best = fit_curve(
@@ -405,3 +384,185 @@ def fit_curve_cmd(
                 series["time_s"], problem.data.counts, series["counts"], sigma, result, plot_out
             )
             click.echo(f"wrote {plot_out}")
+
+
+def _check_curve_outputs(recording: str, *outputs: str | None, overwrite: bool) -> None:
+    """The outputs are writable, new (or --overwrite), distinct and not the input;
+    a plot's suffix is one matplotlib writes (the last output is the plot)."""
+    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+
+    check_distinct_outputs(*outputs)
+    for path in outputs:
+        if path is not None:
+            check_output(path, overwrite=overwrite, inputs=(recording,))
+    if outputs[-1] is not None:
+        check_plot_suffix(outputs[-1])
+
+
+def _recording_problem(
+    recording: str,
+    track: str | None,
+    channel: int | None,
+    tle: str | None,
+    norad: int | None,
+    site: str | None,
+    telescope: str | None,
+    mesh: str | None,
+    materials: str | None,
+    effects: tuple[EffectSetting, ...],
+) -> tuple[Recording, CurveProblem]:
+    """The recording and its fit problem (warnings on stderr)."""
+    from rsolc.dataset.recording import read_recording
+    from rsolc.fit.curve import problem_from_recording
+
+    rec = read_recording(recording, track=track, channel=channel)
+    problem = problem_from_recording(
+        rec,
+        tle=tle,
+        norad=norad,
+        site=site,
+        telescope=telescope,
+        mesh=mesh,
+        materials=materials,
+        effects=effects,
+        warn=lambda text: click.echo(f"rsolc: warning: {text}", err=True),
+    )
+    return rec, problem
+
+
+@click.command("diagnose")
+@click.argument("recording", type=click.Path(dir_okay=False))
+@baseline_physics_option
+@click.option(
+    "--attitude",
+    type=click.Choice(["fit", "metadata"]),
+    default="fit",
+    show_default=True,
+    help="Fit the attitude (fit-curve), or start from and keep the one the recording carries.",
+)
+@maneuver_option("With --attitude fit: the class(es) the baseline fit may choose from.")
+@recording_model_options
+@search_options
+@seed_option()
+@click.option(
+    "--json", "json_out", type=click.Path(dir_okay=False), default=None, help="Write the report."
+)
+@click.option(
+    "--plot",
+    "plot_out",
+    type=click.Path(dir_okay=False),
+    default=None,
+    help="Figure: fits, residuals before and after, the covariate (.png or .pdf).",
+)
+@track_options
+@overwrite_option()
+@quiet_option()
+def diagnose_cmd(
+    recording: str,
+    effects: tuple[EffectSetting, ...],
+    attitude: str,
+    maneuver: str,
+    tle: str | None,
+    norad: int | None,
+    site: str | None,
+    telescope: str | None,
+    mesh: str | None,
+    materials: str | None,
+    swarms: int,
+    particles: int,
+    iterations: int,
+    seed: int,
+    json_out: str | None,
+    plot_out: str | None,
+    track: str | None,
+    channel: int | None,
+    overwrite: bool,
+    quiet: bool,
+) -> None:
+    """Find where the model and a recording disagree, name the missing physics,
+    model it and show the fit improve (docs/physics.md §22).
+
+    The baseline (the paper's physics, or --physics) is fitted; the normalised
+    residuals are searched for intervals that depart from the noise model and
+    ranked against covariates; every registered effect not in the baseline and
+    each uncertain baseline parameter (extinction, r0, sky brightness, BRDF
+    scales) is refitted and accepted when it lowers the BIC by more than 10,
+    repeatedly. What remains unexplained is reported as such.
+
+    \b
+    Example:
+      rsolc diagnose curve.ecsv --attitude metadata --json report.json --plot report.png
+      rsolc diagnose track.csv --tle sat.tle --site site.toml --maneuver tumbling
+    """
+    _check_curve_outputs(recording, json_out, plot_out, overwrite=overwrite)
+    from rsolc.fileio import atomic_output
+    from rsolc.fit.curve import FORMS
+    from rsolc.fit.diagnose import diagnose, recording_attitude
+    from rsolc.fit.swarm import SwarmSettings
+
+    rec, problem = _recording_problem(
+        recording, track, channel, tle, norad, site, telescope, mesh, materials, effects
+    )
+    given = recording_attitude(rec.meta) if attitude == "metadata" else (None, None, None)
+
+    def say(entry: dict[str, object]) -> None:
+        if not quiet:
+            click.echo(
+                f"  round {entry['round']}: {entry['name']:<36} "
+                f"delta-BIC {entry['delta_bic']:9.1f}",
+                err=True,
+            )
+
+    report, arrays = diagnose(
+        problem,
+        attitude=attitude,
+        maneuver=given[0],
+        axis=given[1],
+        initial=given[2],
+        classes=list(FORMS) if maneuver == "auto" else [maneuver],
+        seed=seed,
+        fit_options={
+            "swarms": swarms,
+            "swarm": SwarmSettings(particles=particles, iterations=iterations),
+        },
+        on_candidate=say,
+    )
+    for line in summary_lines(report):
+        click.echo(line)
+    if json_out is not None:
+        text = _finite_json(report, recording)
+        with atomic_output(json_out) as tmp:
+            tmp.write_text(text + "\n", encoding="utf-8")
+        click.echo(f"wrote {json_out}")
+    if plot_out is not None:
+        from rsolc.plots.diagnose import plot_diagnosis
+
+        plot_diagnosis(report, arrays, plot_out)
+        click.echo(f"wrote {plot_out}")
+
+
+def summary_lines(report: dict[str, Any]) -> list[str]:
+    """diagnose's readable summary."""
+    out = [
+        f"chi2/dof {report['chi2_dof_before']:.3f} -> {report['chi2_dof_after']:.3f} over "
+        f"{report['n_samples']} samples ({report['elapsed_s']:.0f} s)"
+    ]
+    spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["intervals"]) or "none"
+    out.append(f"intervals departing from the noise model: {spans}")
+    for e in report["effects"]:
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in e["params"].items())
+        ev = e.get("evidence")
+        why = f"; pointed to by {ev['covariate']} ({ev['statistic']})" if ev else ""
+        out.append(f"effect {e['name']}: {params} (delta-BIC {e['delta_bic']:.1f}{why})")
+    for c in report["parameter_changes"]:
+        out.append(
+            f"parameter {c['name']}: {c['before']:.4g} -> {c['after']:.4g} "
+            f"(delta-BIC {c['delta_bic']:.1f})"
+        )
+    if not report["effects"] and not report["parameter_changes"]:
+        big = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["largest_residuals"])
+        out.append(f"no candidate passes delta-BIC 10; largest residuals at {big}")
+    if report["unexplained"]:
+        spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["unexplained_intervals"])
+        out.append(f"unexplained: the residuals still depart from the noise model at {spans}")
+    return out

@@ -29,7 +29,7 @@ import click
 from rsolc._version import __version__
 from rsolc_cli.bench import bench
 from rsolc_cli.demo import demo, mesh_info
-from rsolc_cli.fit import fit_brdf, fit_curve_cmd
+from rsolc_cli.fit import diagnose_cmd, fit_brdf, fit_curve_cmd
 from rsolc_cli.ml import classify, evaluate, export_model_cmd, train
 from rsolc_cli.plot import plot
 from rsolc_cli.simulate import export_curve_cmd, simulate
@@ -77,6 +77,7 @@ cli.add_command(demo)
 cli.add_command(mesh_info)
 cli.add_command(fit_brdf)
 cli.add_command(fit_curve_cmd)
+cli.add_command(diagnose_cmd)
 cli.add_command(simulate)
 cli.add_command(export_curve_cmd)
 cli.add_command(train)

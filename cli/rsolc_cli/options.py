@@ -150,6 +150,33 @@ def site_option(
     return _profile_option("--site", short, help)
 
 
+def recording_model_options(f: FC) -> FC:
+    """``--tle --norad --site --telescope --mesh --materials``: what a recording's
+    model needs beyond the recording (fit-curve, diagnose; defaults: the
+    recording's metadata, else the shipped profiles)."""
+    for deco in reversed(
+        (
+            click.option(
+                "--tle", type=click.Path(dir_okay=False), default=None, help="TLE file (plain CSV)."
+            ),
+            click.option(
+                "--norad",
+                type=click.IntRange(1, 999_999_999),
+                default=None,
+                help="Object in --tle.",
+            ),
+            site_option(help="Site profile (default: the recording's)."),
+            telescope_option(
+                help="Telescope profile (default: the recording's, else the shipped one)."
+            ),
+            mesh_option(help="Mesh (default: the recording's, else the shipped CubeSat)."),
+            materials_option(help="Material table (default: the recording's, else Table 2)."),
+        )
+    ):
+        f = deco(f)
+    return f
+
+
 def swarm_options(f: FC) -> FC:
     """The particle-swarm settings ``--particles --iterations --c1 --c2 --w``."""
     options = (
@@ -192,6 +219,20 @@ def physics_option(f: FC) -> FC:
         default=None,
         callback=_parse_physics,
         help=PHYSICS_HELP,
+    )(f)
+
+
+def baseline_physics_option(f: FC) -> FC:
+    """``--physics BASELINE`` for diagnose: the baseline's effects (the others are
+    the candidates)."""
+    return click.option(
+        "--physics",
+        "effects",
+        metavar="BASELINE",
+        default=None,
+        callback=_parse_physics,
+        help="The baseline's effects (default: the paper's physics); the others are candidates. "
+        + PHYSICS_HELP,
     )(f)
 
 

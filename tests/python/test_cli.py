@@ -41,6 +41,11 @@ def run(*args: str) -> subprocess.CompletedProcess[str]:
         ["plot", "brdf"],
         ["plot", "curve"],
         ["plot", "dataset"],
+        ["fit-curve"],
+        ["diagnose"],
+        ["bench"],
+        ["bench", "fit-curve"],
+        ["bench", "diagnose"],
     ],
 )
 def test_every_command_has_help_with_an_example(cmd: list[str]) -> None:
@@ -180,3 +185,37 @@ def test_bench_fit_curve_on_a_scheduler_matches_local_and_scores_the_cnn(
     assert "shipped CNN on the same curves" in local.stdout
     bad = run("bench", "fit-curve", *tiny, "--scheduler", "nowhere")
     assert bad.returncode == 2 and "tcp://HOST:PORT" in bad.stderr
+
+
+def test_bench_diagnose_on_a_scheduler_matches_local(
+    tmp_path: Path,
+    shared_pass_cache: None,
+) -> None:
+    from distributed import LocalCluster
+
+    tiny = ("-n", "2", "--seed", "4", "-q")
+    local = run("bench", "diagnose", *tiny, "--json", str(tmp_path / "local.json"))
+    assert local.returncode == 0, local.stderr
+    with LocalCluster(
+        host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        remote = run(
+            "bench",
+            "diagnose",
+            *tiny,
+            "--scheduler",
+            cluster.scheduler_address,
+            "--json",
+            str(tmp_path / "dask.json"),
+            "--plot",
+            str(tmp_path / "d.png"),
+        )
+    assert remote.returncode == 0, remote.stderr
+    a, b = (json.loads((tmp_path / f).read_text()) for f in ("local.json", "dask.json"))
+    drop = ("seconds",)
+    assert [{k: v for k, v in r.items() if k not in drop} for r in a["rows"]] == [
+        {k: v for k, v in r.items() if k not in drop} for r in b["rows"]
+    ]
+    assert [r["case"] for r in a["rows"]] == ["earth_shadow", "earthshine"]
+    assert "false alarms on none" not in local.stdout  # no "none" case among two
+    assert "earth_shadow" in local.stdout and (tmp_path / "d.png").stat().st_size > 10_000

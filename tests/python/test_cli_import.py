@@ -13,6 +13,7 @@ COMMANDS = [
     "bench",
     "classify",
     "demo",
+    "diagnose",
     "evaluate",
     "export-curve",
     "export-model",

@@ -88,7 +88,8 @@ def test_profiled_gain_recovers_a_scale() -> None:
     rng = np.random.default_rng(1)
     mu = rng.uniform(10, 100, size=(1, 500))
     var = mu + 4.0
-    counts = 1.2 * mu + rng.normal(size=mu.shape) * np.sqrt(var) * 0.01
+    # Digitised as Eq. 27 does (floor): the profiled gain allows for the half count.
+    counts = np.floor(1.2 * mu + rng.normal(size=mu.shape) * np.sqrt(var) * 0.01)
     assert float(profiled_gain(counts, mu, var)[0]) == pytest.approx(1.2, rel=1e-3)
 
 
@@ -304,7 +305,7 @@ def test_chi2_has_mean_one_per_sample_at_the_truth_however_many_are_clamped() ->
     n = 200_000
     mu = rng.uniform(-100.0, 300.0, n)[None, :]
     var = np.full_like(mu, 100.0**2)
-    c = np.clip(np.round(mu + rng.normal(0.0, 100.0, mu.shape)), 0, 350)
+    c = np.clip(np.floor(mu + rng.normal(0.0, 100.0, mu.shape)), 0, 350)
     assert 0.2 < np.mean(c == 0) < 0.5 and np.mean(c == 350) > 0.01
     _, chi2 = neg2_log_likelihood(c, mu, var, np.array([1.0]), full_scale=350.0)
     assert abs(float(chi2[0]) / n - 1.0) < 0.02

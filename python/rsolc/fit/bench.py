@@ -24,7 +24,7 @@ from rsolc.vocabulary import CLASS_NAMES
 #: Ratios counted as a period alias of the true rate.
 ALIASES = (0.25, 1 / 3, 0.5, 2.0, 3.0, 4.0)
 
-_STATE: dict[str, Any] = {}
+_STATE: dict[Any, Any] = {}
 
 
 def _init(
@@ -45,9 +45,23 @@ def _init(
     )
 
 
+def draw_geometry(catalog: Any, cfg: Any, draw: Any) -> tuple[Any, Any]:
+    """The sample times and the one-curve Geometry of a curve draw (its pass
+    window), exactly as ``rsolc simulate`` computes them."""
+    from rsolc.dataset.block import _window, pass_geometry
+
+    arrays = catalog.pass_arrays(draw.pass_id)
+    times = np.arange(cfg.n_samples) / cfg.rate_hz
+    w = _window(arrays, float(arrays["t_unix"][0]) + draw.offset_s, times)
+    geo = {k: w[k][None] for k in w if k not in ("sun", "observer", "position_km", "t_unix")}
+    return times, pass_geometry(
+        times, w["sun"][None], w["observer"][None], w["position_km"][None], geo
+    )
+
+
 def _one(index: int) -> dict[str, Any]:
     """Simulate curve ``index``, fit it blind, score it."""
-    from rsolc.dataset.block import _window, pass_geometry, simulate_block
+    from rsolc.dataset.block import simulate_block
     from rsolc.dataset.draws import draw_curve
     from rsolc.fit.curve import CurveData, CurveProblem, fit_curve
     from rsolc.fit.swarm import SwarmSettings
@@ -56,13 +70,7 @@ def _one(index: int) -> dict[str, Any]:
     cfg = _STATE["cfg"]
     d = draw_curve(index, cfg, _STATE["windows"])
     out = simulate_block(index, 1, cfg, st["catalog"], st["model"], st["telescope"], st["site"])
-    arrays = st["catalog"].pass_arrays(d.pass_id)
-    times = np.arange(cfg.n_samples) / cfg.rate_hz
-    w = _window(arrays, float(arrays["t_unix"][0]) + d.offset_s, times)
-    geo = {k: w[k][None] for k in w if k not in ("sun", "observer", "position_km", "t_unix")}
-    geometry = pass_geometry(
-        times, w["sun"][None], w["observer"][None], w["position_km"][None], geo
-    )
+    times, geometry = draw_geometry(st["catalog"], cfg, d)
     problem = CurveProblem(
         st["model"],
         st["telescope"],
@@ -120,12 +128,28 @@ def _cnn_class(block: dict[str, Any]) -> str:
     return clf.class_names[int(np.argmax(p[0]))]
 
 
-def _remote(index: int, args: tuple[Any, ...]) -> dict[str, Any]:
-    """One curve on a dask worker: its state set up once per process."""
-    if _STATE.get("args") != args:
-        _init(*args)
-        _STATE["args"] = args
-    return _one(index)
+#: The benches that run here or on dask workers: task name -> (module, init, one).
+TASKS: dict[str, tuple[str, str, str]] = {
+    "fit-curve": ("rsolc.fit.bench", "_init", "_one"),
+    "diagnose": ("rsolc.fit.diagnose_bench", "init", "one"),
+}
+
+
+def _task(task: str) -> tuple[Callable[..., None], Callable[[int], dict[str, Any]]]:
+    import importlib
+
+    module, init, one = TASKS[task]
+    mod = importlib.import_module(module)
+    return getattr(mod, init), getattr(mod, one)
+
+
+def _remote(index: int, args: tuple[Any, ...], task: str = "fit-curve") -> dict[str, Any]:
+    """One curve on a dask worker: the task's state set up once per process."""
+    init, one = _task(task)
+    if _STATE.get(("args", task)) != args:
+        init(*args)
+        _STATE[("args", task)] = args
+    return one(index)
 
 
 def _on_dask(
@@ -133,8 +157,9 @@ def _on_dask(
     args: tuple[Any, ...],
     n: int,
     on_result: Callable[[dict[str, Any]], None] | None,
+    task: str = "fit-curve",
 ) -> list[dict[str, Any]]:
-    """Rows of curves 0 … n−1 fitted on a dask scheduler, in index order."""
+    """Rows of curves 0 … n−1 run on a dask scheduler, in index order."""
     from distributed import Client, as_completed
 
     from rsolc.errors import InputError
@@ -145,13 +170,43 @@ def _on_dask(
         raise InputError(f"cannot reach the dask scheduler at {address}: {exc}") from None
     done: dict[int, dict[str, Any]] = {}
     with client:
-        futures = [client.submit(_remote, i, args, pure=False) for i in range(n)]
+        futures = [client.submit(_remote, i, args, task, pure=False) for i in range(n)]
         for fut in as_completed(futures):  # type: ignore[no-untyped-call]
             row = fut.result()
             done[row["index"]] = row
             if on_result:
                 on_result(row)
     return [done[i] for i in range(n)]
+
+
+def run_rows(
+    task: str,
+    args: tuple[Any, ...],
+    n: int,
+    *,
+    workers: int = 1,
+    scheduler: str | None = None,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of curves 0 … n−1 of a bench task (:data:`TASKS`): here, in
+    ``workers`` local processes, or on the dask.distributed ``scheduler``."""
+    if scheduler is not None:
+        return _on_dask(scheduler, args, n, on_result, task)
+    init, one = _task(task)
+    rows: list[dict[str, Any]] = []
+    if workers <= 1:
+        init(*args)
+        for i in range(n):
+            rows.append(one(i))
+            if on_result:
+                on_result(rows[-1])
+        return rows
+    with ProcessPoolExecutor(workers, initializer=init, initargs=args) as pool:
+        for row in pool.map(one, range(n)):
+            rows.append(row)
+            if on_result:
+                on_result(row)
+    return rows
 
 
 def bench_fit_curve(
@@ -174,21 +229,7 @@ def bench_fit_curve(
     "bench fit-curve JSON").
     """
     args = (seed, tuple(classes), swarms, particles, iterations)
-    rows: list[dict[str, Any]] = []
-    if scheduler is not None:
-        rows = _on_dask(scheduler, args, n, on_result)
-    elif workers <= 1:
-        _init(*args)
-        for i in range(n):
-            rows.append(_one(i))
-            if on_result:
-                on_result(rows[-1])
-    else:
-        with ProcessPoolExecutor(workers, initializer=_init, initargs=args) as pool:
-            for row in pool.map(_one, range(n)):
-                rows.append(row)
-                if on_result:
-                    on_result(row)
+    rows = run_rows("fit-curve", args, n, workers=workers, scheduler=scheduler, on_result=on_result)
     return {"config": {"n": n, "seed": seed, "classes": list(classes)}, **summarise(rows)}
 
 

@@ -45,6 +45,9 @@ F64 = NDArray[np.float64]
 MIN_SAMPLES = 50
 #: Gain searched within [1/GAIN_SPAN, GAIN_SPAN] (profiled in between).
 GAIN_SPAN = 1.5
+#: Eq. 27 floors the scaled signal, so a count's expectation is the signal in
+#: DN less half a count (σ ≫ 1 DN).
+FLOOR_OFFSET_DN = 0.5
 
 
 @dataclass(frozen=True)
@@ -158,6 +161,9 @@ class CurveProblem:
     threads: int = 0
     #: Fewest valid samples accepted (the swarm's coarse copy takes any).
     min_samples: int = MIN_SAMPLES
+    #: The duration model maneuvers are given (None: the recording's span); a
+    #: recording's own maneuver keeps its duration (diagnose --attitude metadata).
+    duration_s: float | None = None
 
     def __post_init__(self) -> None:
         n = int(np.count_nonzero(self.data.valid))
@@ -185,11 +191,15 @@ class CurveProblem:
             self.effects,
             self.threads,
             min_samples=1,
+            duration_s=self.duration_s,
         )
 
     @property
     def maneuver_duration_s(self) -> float:
-        """The duration a model maneuver is given: the recording's span (≥ 1 s)."""
+        """The duration a model maneuver is given: ``duration_s``, else the
+        recording's span (≥ 1 s)."""
+        if self.duration_s is not None:
+            return self.duration_s
         return max(float(self.data.time_s[-1] - self.data.time_s[0]) + 1e-9, 1.0)
 
     @property
@@ -233,7 +243,7 @@ def profiled_gain(counts: F64, mu: F64, var: F64) -> F64:
     (V at g = 1; clamped zeros carry little about the scale), clipped to
     [1/GAIN_SPAN, GAIN_SPAN]."""
     w = np.where(counts > 0, 1.0 / var, 0.0)
-    num = np.nansum(w * counts * mu, axis=-1)
+    num = np.nansum(w * (counts + FLOOR_OFFSET_DN) * mu, axis=-1)
     den = np.nansum(w * mu * mu, axis=-1)
     g = np.divide(num, den, out=np.ones_like(num), where=den > 0)
     return np.asarray(np.clip(g, 1.0 / GAIN_SPAN, GAIN_SPAN))
@@ -253,9 +263,10 @@ def neg2_log_likelihood(
 ) -> tuple[F64, F64]:
     """(−2 ln L, χ²) per row at the given gains, gaps skipped.
 
-    Counts at 0 or at the ADC's ``full_scale`` are censored (Eq. 27 clamps the
+    The model of a count is g μ − ½ (Eq. 27 floors). Counts at 0 or at the
+    ADC's ``full_scale`` are censored (Eq. 27 clamps the
     draw): their likelihood is the probability of the clamp, Φ(a) with
-    a = (½ − μ)/σ or (μ − full_scale + ½)/σ, and their χ² term the expected
+    a = (½ − m)/σ or (m − full_scale + ½)/σ, m = g μ − ½, and their χ² term the expected
     z² of a clamped draw, E[z² | z < a] = 1 − a φ(a)/Φ(a), so that χ² per
     sample has mean 1 at the true model however many samples are clamped
     (a one-sided residual, 0 for most clamped samples, made χ²/dof about
@@ -264,7 +275,8 @@ def neg2_log_likelihood(
     from scipy.special import log_ndtr
 
     g = np.asarray(gain, dtype=np.float64)[..., None]
-    model = g * mu
+    # Eq. 27 floors: a count c stands for a signal in [c, c + 1), E[c] = g mu - 1/2.
+    model = g * mu - FLOOR_OFFSET_DN
     v = g * g * (var - 1.0 / 12.0) + 1.0 / 12.0
     sd = np.sqrt(v)
     valid = np.isfinite(counts)
@@ -854,11 +866,12 @@ def problem_from_recording(
 
 
 def best_model(problem: CurveProblem, result: FitResult) -> tuple[F64, F64]:
-    """The best fit's expected counts g μ (DN) and their σ (DN), each (T,)."""
+    """The best fit's expected counts g μ − ½ (DN, Eq. 27's floor) and their σ
+    (DN), each (T,)."""
     mu, var = _model_at(problem, result.form, result.x[:-1])
     g = 10.0 ** float(result.x[-1])
     v = g * g * (var[0] - 1.0 / 12.0) + 1.0 / 12.0
-    return np.asarray(g * mu[0]), np.asarray(np.sqrt(v))
+    return np.asarray(g * mu[0] - FLOOR_OFFSET_DN), np.asarray(np.sqrt(v))
 
 
 def fitted_recording(
