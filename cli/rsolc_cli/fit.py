@@ -486,8 +486,9 @@ def diagnose_cmd(
     residuals are searched for intervals that depart from the noise model and
     ranked against covariates; every registered effect not in the baseline and
     each uncertain baseline parameter (extinction, r0, sky brightness, BRDF
-    scales) is refitted and accepted when it lowers the BIC by more than 10,
-    repeatedly. What remains unexplained is reported as such.
+    scales) is refitted and accepted when it lowers the BIC by more than 10 —
+    and by more than a generic local bump does — repeatedly. A mismatch the
+    bump explains better is an anomaly: reported, unexplained, never named.
 
     \b
     Example:
@@ -527,6 +528,8 @@ def diagnose_cmd(
         },
         on_candidate=say,
     )
+    for text in report["warnings"]:
+        click.echo(f"rsolc: warning: {text}", err=True)
     for line in summary_lines(report):
         click.echo(line)
     if json_out is not None:
@@ -562,6 +565,14 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
     if not report["effects"] and not report["parameter_changes"]:
         big = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["largest_residuals"])
         out.append(f"no candidate passes delta-BIC 10; largest residuals at {big}")
+    for a in report["anomalies"]:
+        best = a["best_registered"]
+        beaten = f", better than {best['name']} ({best['delta_bic']:.1f})" if best else ""
+        out.append(
+            f"anomaly at {a['centre_s']:.1f} s: {a['amplitude']:+.1%} of the light over "
+            f"~{a['width_s']:.1f} s (delta-BIC {a['delta_bic']:.1f}{beaten}); "
+            "no registered effect explains it"
+        )
     if report["unexplained"]:
         spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["unexplained_intervals"])
         out.append(f"unexplained: the residuals still depart from the noise model at {spans}")

@@ -164,6 +164,9 @@ class CurveProblem:
     #: The duration model maneuvers are given (None: the recording's span); a
     #: recording's own maneuver keeps its duration (diagnose --attitude metadata).
     duration_s: float | None = None
+    #: A factor (T,) on the object's expected light, sample by sample (diagnose's
+    #: description of a localised mismatch that no effect explains); None: 1.
+    modulation: F64 | None = None
 
     def __post_init__(self) -> None:
         n = int(np.count_nonzero(self.data.valid))
@@ -192,6 +195,7 @@ class CurveProblem:
             self.threads,
             min_samples=1,
             duration_s=self.duration_s,
+            modulation=None if self.modulation is None else self.modulation[::stride],
         )
 
     @property
@@ -235,7 +239,14 @@ class CurveProblem:
             threads=self.threads,
         )
         k = self.dn_per_electron
-        return signal.mean * k, signal.variance * k * k + 1.0 / 12.0
+        mean, variance = signal.mean, signal.variance
+        if self.modulation is not None:
+            # The object's light times m: its shot noise scales with it, the
+            # background's does not.
+            m = self.modulation[None, :]
+            variance = variance + (m - 1.0) * mean
+            mean = mean * m
+        return mean * k, variance * k * k + 1.0 / 12.0
 
 
 def profiled_gain(counts: F64, mu: F64, var: F64) -> F64:

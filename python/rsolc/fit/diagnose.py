@@ -71,6 +71,9 @@ GRID_POINTS = 7
 STARTS = 2
 #: PRAXIS evaluations per refinement: fixed attitude, fitted attitude.
 EVALUATIONS = (400, 900)
+#: A fitted baseline above this χ²/dof draws a warning (fit-curve's search may
+#: have missed the attitude's basin; docs/physics.md §20).
+POOR_BASELINE_CHI2_DOF = 1.2
 #: Evaluations of the polish of each round's winner.
 POLISH_EVALUATIONS = 3000
 
@@ -119,11 +122,13 @@ class Candidate:
     it (``values`` by knob name)."""
 
     name: str
-    kind: str  # "effect" or "parameter"
+    kind: str  # "effect", "parameter" or "anomaly"
     knobs: tuple[Knob, ...]
     apply: Callable[[CurveProblem, dict[str, float]], CurveProblem]
     before: dict[str, float]
     evidence_key: str
+    #: A start besides the grid (knob values; the effect's defaults, its typical values).
+    typical: dict[str, float] | None = None
 
 
 @dataclass
@@ -164,7 +169,8 @@ def _effect_candidate(name: str) -> Candidate:
         setting = effect.setting(None, **fixed, **values)
         return replace(problem, effects=(*problem.effects, setting))
 
-    return Candidate(name, "effect", knobs, apply, {}, name)
+    typical = {p.name: p.default for p in effect.parameters if p.name in {k.name for k in knobs}}
+    return Candidate(name, "effect", knobs, apply, {}, name, typical)
 
 
 def _site_candidate(field: str, lower: float, upper: float, log: bool) -> Candidate:
@@ -279,6 +285,8 @@ class Refit:
     values: dict[str, float]
     sigma: dict[str, float]
     x: F64
+    #: Each knob's 2σ interval, where scanned (the round's winners): Δ(−2 ln L) ≤ 4.
+    interval: dict[str, list[float]] | None = None
 
 
 def refit(
@@ -327,7 +335,10 @@ def refit(
         starts = [(0.0, np.asarray(start, dtype=np.float64))]
     else:
         grid = [np.linspace(a, b, GRID_POINTS) for a, b in zip(k_lo, k_hi, strict=True)]
-        for point in itertools.product(*grid):
+        points = list(itertools.product(*grid))
+        if candidate is not None and candidate.typical:
+            points.append(tuple(k.to_search(candidate.typical[k.name]) for k in knobs))
+        for point in points:
             v = np.concatenate([np.asarray(point, dtype=np.float64), [state.log_gain]])
             if attitude_free:
                 v = np.concatenate([v, state.u])
@@ -364,7 +375,42 @@ def refit(
         n_free=state.n_free + nk,
     )
     sigma = _knob_sigma(cost, x, knobs, lo, hi)
-    return Refit(new, values, sigma, x)
+    interval = _knob_intervals(cost, x, value, knobs, lo, hi) if start is not None else None
+    return Refit(new, values, sigma, x, interval)
+
+
+#: Steps of the interval scan, as shares of a knob's box.
+_SCAN_STEPS = (0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0)
+
+
+def _knob_intervals(
+    cost: Callable[[F64], float], x: F64, f0: float, knobs: Sequence[Knob], lo: F64, hi: F64
+) -> dict[str, list[float]]:
+    """Each knob's 2σ interval: scanned out from the optimum, the others held,
+    to where −2 ln L has risen by 4 (or to the bound; linear between the last
+    two steps). Unlike the curvature it holds for a flat or one-sided
+    likelihood (an opaque layer anywhere below 20 km shading alike)."""
+    out: dict[str, list[float]] = {}
+    for i, k in enumerate(knobs):
+        ends = []
+        for sign in (-1.0, 1.0):
+            bound = lo[i] if sign < 0 else hi[i]
+            prev_step, prev_rise, end = 0.0, 0.0, bound
+            for share in _SCAN_STEPS:
+                step = share * (hi[i] - lo[i])
+                e = x.copy()
+                e[i] = x[i] + sign * step
+                if (e[i] - bound) * sign > 0:
+                    break
+                rise = cost(e) - f0
+                if not math.isfinite(rise) or rise > 4.0:
+                    frac = (4.0 - prev_rise) / (rise - prev_rise) if math.isfinite(rise) else 0.0
+                    end = x[i] + sign * (prev_step + frac * (step - prev_step))
+                    break
+                prev_step, prev_rise = step, rise
+            ends.append(k.from_search(float(end)))
+        out[k.name] = sorted(ends)
+    return out
 
 
 def _knob_sigma(
@@ -375,7 +421,8 @@ def _knob_sigma(
     d = len(knobs) + 1
     if len(knobs) == 0:
         return {}
-    h = 1e-3 * (hi[:d] - lo[:d])
+    span = hi[:d] - lo[:d]
+    h = np.maximum(1e-3 * span, 1e-9)
     f0 = cost(x)
     hess = np.empty((d, d))
 
@@ -383,10 +430,22 @@ def _knob_sigma(
         e = x.copy()
         for i, s in steps:
             e[i] += s * h[i]
-        return cost(e)
+        value = cost(e)
+        # A step out of the model's domain: no curvature there (NaN below).
+        return value if math.isfinite(value) else math.nan
 
+    if not math.isfinite(f0):
+        return {k.name: math.nan for k in knobs}
     for i in range(d):
-        hess[i, i] = (at((i, 1.0)) + at((i, -1.0)) - 2.0 * f0) / h[i] ** 2
+        # Steps grow until −2 ln L changes by about one (the 1σ scale): a
+        # smaller difference drowns in the model's own numerical noise (the
+        # shadow's quadrature), a flat direction ends at a quarter of the box.
+        while True:
+            second = at((i, 1.0)) + at((i, -1.0)) - 2.0 * f0
+            if not (abs(second) < 0.5 and h[i] < 0.25 * span[i]):
+                break
+            h[i] *= 4.0
+        hess[i, i] = second / h[i] ** 2
         for j in range(i + 1, d):
             hess[i, j] = hess[j, i] = (
                 at((i, 1), (j, 1))
@@ -715,6 +774,57 @@ def _metadata_vector(form: Form, m: Maneuver, axis: F64, initial: F64) -> F64:
     return np.asarray(vec, dtype=np.float64)
 
 
+#: Bounds of the anomaly description: amplitude (share of the light), width (s).
+ANOMALY_AMPLITUDE = (-0.6, 0.6)
+ANOMALY_WIDTH_S = (0.5, 60.0)
+
+
+def _anomaly_candidate(index: int, interval: dict[str, Any], time_s: F64) -> Candidate:
+    """A Gaussian bump 1 + a exp(−½((t − c)/w)²) on the object's light about a
+    located interval: what a localised mismatch looks like, named by nothing."""
+    t = np.asarray(time_s, dtype=np.float64) - float(time_s[0])
+    a, b = interval["t"]
+    span = float(t[-1])
+    pad = max(0.25 * (b - a), 2.0)
+    knobs = (
+        Knob("amplitude", *ANOMALY_AMPLITUDE),
+        Knob("centre_s", max(0.0, a - pad), min(span, b + pad)),
+        Knob("width_s", *ANOMALY_WIDTH_S, log=True),
+    )
+
+    def apply(problem: CurveProblem, values: dict[str, float]) -> CurveProblem:
+        x = (t - values["centre_s"]) / values["width_s"]
+        m = 1.0 + values["amplitude"] * np.exp(-0.5 * x * x)
+        if problem.modulation is not None:
+            m = m * problem.modulation
+        return replace(problem, modulation=np.asarray(m))
+
+    return Candidate(f"anomaly.{index}", "anomaly", knobs, apply, {}, "anomaly")
+
+
+def _winner(results: list[tuple[float, Candidate, Refit]]) -> tuple[float, Candidate, Refit]:
+    """The round's winner (``results`` best first): the best registered
+    candidate unless the best anomaly beats it by more than ACCEPT_DELTA_BIC —
+    known physics is preferred to "something unknown here" unless the data
+    say very strongly otherwise (a 3-parameter bump also fits some noise)."""
+    physics = [x for x in results if x[1].kind != "anomaly"]
+    anomaly = [x for x in results if x[1].kind == "anomaly"]
+    if physics and (not anomaly or physics[0][0] >= anomaly[0][0] - ACCEPT_DELTA_BIC):
+        return physics[0]
+    return anomaly[0] if anomaly else results[0]
+
+
+def _union(spans: list[list[float]]) -> list[list[float]]:
+    """Overlapping [a, b] spans merged, in order."""
+    out: list[list[float]] = []
+    for a, b in sorted(spans):
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out
+
+
 def _round_entry(cand: Candidate, r: Refit, d_bic: float, rnd: int) -> dict[str, Any]:
     return {
         "round": rnd,
@@ -725,6 +835,131 @@ def _round_entry(cand: Candidate, r: Refit, d_bic: float, rnd: int) -> dict[str,
         "delta_bic": d_bic,
         "chi2_dof": chi2_dof(r.state),
     }
+
+
+@dataclass
+class Findings:
+    """What the explain step found: the final state, the accepted effects and
+    parameter changes, the anomalies (unexplained), every candidate tried."""
+
+    state: State
+    effects: list[dict[str, Any]]
+    changes: list[dict[str, Any]]
+    anomalies: list[dict[str, Any]]
+    tried: list[dict[str, Any]]
+
+
+def _explain(
+    base: State,
+    problem: CurveProblem,
+    intervals: list[dict[str, Any]],
+    rel: dict[str, Any],
+    n: int,
+    *,
+    attitude_free: bool,
+    seed: int,
+    on_candidate: Callable[[dict[str, Any]], None] | None,
+) -> Findings:
+    """The explain step (module docstring, 3): rounds of refits, the best
+    accepted above ACCEPT_DELTA_BIC."""
+    state = base
+    accepted: list[dict[str, Any]] = []
+    changes: list[dict[str, Any]] = []
+    tried: list[dict[str, Any]] = []
+    pool = candidates(problem)
+    anomalies: list[dict[str, Any]] = []
+    current = intervals
+    for rnd in range(1, MAX_ROUNDS + 1):
+        results: list[tuple[float, Candidate, Refit]] = []
+        # Each located interval also gets a description that is no physics: a
+        # Gaussian bump in the object's light. A registered candidate is only
+        # accepted where it explains the data better than that.
+        # Nothing located: about the windows of largest residuals instead.
+        spots = current or [
+            {"t": w} for w in largest_residuals(problem.data.time_s, *residuals(state), k=2)
+        ]
+        local = [
+            _anomaly_candidate(len(anomalies) + i, iv, problem.data.time_s)
+            for i, iv in enumerate(spots)
+        ]
+        for cand in [*pool, *local]:
+            r = refit(state, cand, attitude_free=attitude_free, seed=seed + rnd)
+            d_bic = state.bic(n) - r.state.bic(n)
+            entry = _round_entry(cand, r, d_bic, rnd)
+            tried.append(entry)
+            if on_candidate:
+                on_candidate(entry)
+            results.append((d_bic, cand, r))
+        if not results:
+            break
+        results.sort(key=lambda x: -x[0])
+        d_bic, cand, r = _winner(results)
+        if not d_bic > ACCEPT_DELTA_BIC:
+            break
+        # The winner polished: a longer refinement from its optimum.
+        polished = refit(
+            state,
+            cand,
+            attitude_free=attitude_free,
+            seed=seed + rnd,
+            start=r.x,
+            evaluations=POLISH_EVALUATIONS,
+        )
+        if polished.state.neg2 <= r.state.neg2:
+            r = polished
+        d_bic = state.bic(n) - r.state.bic(n)
+        state = r.state
+        current = locate(problem.data.time_s, *residuals(state))
+        if cand.kind == "anomaly":
+            # Unexplained: kept in the model as a nuisance so that physics
+            # elsewhere can still be found, reported as what it is.
+            v = r.values
+            half = 2.0 * v["width_s"]
+            anomalies.append(
+                {
+                    "t": [max(0.0, v["centre_s"] - half), v["centre_s"] + half],
+                    "amplitude": v["amplitude"],
+                    "centre_s": v["centre_s"],
+                    "width_s": v["width_s"],
+                    "delta_bic": d_bic,
+                    "best_registered": next(
+                        (
+                            {"name": c.name, "delta_bic": b}
+                            for b, c, _ in results
+                            if c.kind != "anomaly"
+                        ),
+                        None,
+                    ),
+                }
+            )
+            continue
+        pool = [c for c in pool if c.name != cand.name]
+        common = {
+            "delta_bic": d_bic,
+            "evidence": evidence(rel, cand),
+            # Candidates this round that the data hardly tell from the winner.
+            "alternatives": [
+                {"name": c.name, "delta_bic": b} for b, c, _ in results[1:] if b >= d_bic - 2.0
+            ],
+        }
+        if cand.kind == "effect":
+            accepted.append(
+                {
+                    "name": cand.name,
+                    "params": r.values,
+                    "uncertainties": {
+                        k: (v if math.isfinite(v) else None) for k, v in r.sigma.items()
+                    },
+                    "interval_2sigma": r.interval or {},
+                    **common,
+                }
+            )
+        else:
+            ((key, after),) = r.values.items()
+            changes.append(
+                {"name": cand.name, "before": cand.before[key], "after": after, **common}
+            )
+    return Findings(state, accepted, changes, anomalies, tried)
 
 
 def diagnose(
@@ -762,65 +997,37 @@ def diagnose(
     intervals = locate(problem.data.time_s, z0, usable)
     series = covariate_series(base)
     rel = relations(z0, usable, series)
-    state = base
-    accepted: list[dict[str, Any]] = []
-    changes: list[dict[str, Any]] = []
-    tried: list[dict[str, Any]] = []
-    pool = candidates(problem)
-    for rnd in range(1, MAX_ROUNDS + 1):
-        results: list[tuple[float, Candidate, Refit]] = []
-        for cand in pool:
-            r = refit(state, cand, attitude_free=attitude_free, seed=seed + rnd)
-            d_bic = state.bic(n) - r.state.bic(n)
-            entry = _round_entry(cand, r, d_bic, rnd)
-            tried.append(entry)
-            if on_candidate:
-                on_candidate(entry)
-            results.append((d_bic, cand, r))
-        if not results:
-            break
-        results.sort(key=lambda x: -x[0])
-        d_bic, cand, r = results[0]
-        if not d_bic > ACCEPT_DELTA_BIC:
-            break
-        # The winner polished: a longer refinement from its optimum.
-        polished = refit(
-            state,
-            cand,
-            attitude_free=attitude_free,
-            seed=seed + rnd,
-            start=r.x,
-            evaluations=POLISH_EVALUATIONS,
+    found = _explain(
+        base,
+        problem,
+        intervals,
+        rel,
+        n,
+        attitude_free=attitude_free,
+        seed=seed,
+        on_candidate=on_candidate,
+    )
+    state, accepted, changes, anomalies, tried = (
+        found.state,
+        found.effects,
+        found.changes,
+        found.anomalies,
+        found.tried,
+    )
+    # "After" is the accepted physics alone (an anomaly's description is not);
+    # a fitted attitude is refitted without it, since it was fitted beside it.
+    if anomalies:
+        state = replace(state, problem=replace(state.problem, modulation=None))
+        state.n_free -= 3 * len(anomalies)
+        state.neg2 = _neg2(state.problem, state.form, state.u, state.log_gain)
+        if attitude_free:
+            state = refit(state, None, attitude_free=True, seed=seed).state
+    warnings = []
+    if chi2_dof(base) > POOR_BASELINE_CHI2_DOF and attitude_free:
+        warnings.append(
+            f"the baseline fit is poor (chi2/dof {chi2_dof(base):.2f}): the attitude search may "
+            "have missed the true basin, and a candidate may be filling that misfit"
         )
-        if polished.state.neg2 <= r.state.neg2:
-            r = polished
-        d_bic = state.bic(n) - r.state.bic(n)
-        state = r.state
-        pool = [c for c in pool if c.name != cand.name]
-        common = {
-            "delta_bic": d_bic,
-            "evidence": evidence(rel, cand),
-            # Candidates this round that the data hardly tell from the winner.
-            "alternatives": [
-                {"name": c.name, "delta_bic": b} for b, c, _ in results[1:] if b >= d_bic - 2.0
-            ],
-        }
-        if cand.kind == "effect":
-            accepted.append(
-                {
-                    "name": cand.name,
-                    "params": r.values,
-                    "uncertainties": {
-                        k: (v if math.isfinite(v) else None) for k, v in r.sigma.items()
-                    },
-                    **common,
-                }
-            )
-        else:
-            ((key, after),) = r.values.items()
-            changes.append(
-                {"name": cand.name, "before": cand.before[key], "after": after, **common}
-            )
     z1, usable1 = residuals(state)
     remaining = locate(problem.data.time_s, z1, usable1)
     model_before, _ = model_and_sigma(base)
@@ -836,6 +1043,7 @@ def diagnose(
                 else {}
             ),
         },
+        "warnings": warnings,
         "chi2_dof_before": chi2_dof(base),
         "chi2_dof_after": chi2_dof(state),
         "n_samples": n,
@@ -844,8 +1052,11 @@ def diagnose(
         "largest_residuals": largest_residuals(problem.data.time_s, z0, usable),
         "effects": accepted,
         "parameter_changes": changes,
-        "unexplained": bool(remaining),
-        "unexplained_intervals": [iv["t"] for iv in remaining],
+        "unexplained": bool(remaining) or bool(anomalies),
+        "unexplained_intervals": _union(
+            [iv["t"] for iv in remaining] + [a["t"] for a in anomalies]
+        ),
+        "anomalies": anomalies,
         "gain_before": 10.0**base.log_gain,
         "gain_after": 10.0**state.log_gain,
         "candidates": tried,

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from rsolc.errors import InputError
 from rsolc.physics.registry import Effect, EffectSetting, Parameter, get_effect, registered
 
 #: Draws tried per recording before it is reported as not concealable.
@@ -91,6 +92,8 @@ class Truth:
     concealment: float
     affected: np.ndarray
     attempts: int
+    #: The samples holding 90 % of the effect's Σ(Δμ/σ)² (where it is; for IoU).
+    core: np.ndarray | None = None
 
 
 _STATE: dict[str, Any] = {}
@@ -136,7 +139,7 @@ def simulate_truth(index: int) -> tuple[Any, Any, Any, Truth]:
     from rsolc.attitude.models import FixedAxisAttitude
     from rsolc.dataset.draws import draw_curve
     from rsolc.fit.bench import draw_geometry
-    from rsolc.fit.curve import CurveData, CurveProblem, neg2_log_likelihood
+    from rsolc.fit.curve import CurveData, CurveProblem
     from rsolc.pipeline import simulate_curves
     from rsolc.rng import generator
 
@@ -152,17 +155,20 @@ def simulate_truth(index: int) -> tuple[Any, Any, Any, Truth]:
         setting = _draw_setting(case, rng)
         effects = () if setting is None else (setting,)
         att = [FixedAxisAttitude(d.maneuver, d.axis, d.initial)]
-        with registered(CLOUD) if case == FOREIGN else _null():
-            lc = simulate_curves(
-                st["model"],
-                st["telescope"],
-                st["site"],
-                geometry,
-                att,
-                seed=cfg.seed,
-                first_curve_index=index * MAX_ATTEMPTS + attempt,
-                effects=effects,
-            )
+        try:
+            with registered(CLOUD) if case == FOREIGN else _null():
+                lc = simulate_curves(
+                    st["model"],
+                    st["telescope"],
+                    st["site"],
+                    geometry,
+                    att,
+                    seed=cfg.seed,
+                    first_curve_index=index * MAX_ATTEMPTS + attempt,
+                    effects=effects,
+                )
+        except InputError:  # a draw no body can have (npa_tumbling's tensor): the next
+            continue
         counts = lc.counts[0].astype(np.float64)
         base = CurveProblem(
             st["model"], st["telescope"], st["site"], geometry, CurveData(times, counts)
@@ -170,38 +176,63 @@ def simulate_truth(index: int) -> tuple[Any, Any, Any, Truth]:
         truth = Truth(case, setting, counts, 0.0, 0.0, np.zeros(times.size, bool), attempt + 1)
         if setting is None:
             return d, geometry, base, truth
-        k = base.dn_per_electron
-        mu_b, var_b = base.expected([d.maneuver], d.axis[None], d.initial[None])
-        mu_t = lc.signal.mean * k
-        var_t = lc.signal.variance * k * k + 1.0 / 12.0
-        dmu2 = (mu_t[0] - mu_b[0]) ** 2 / var_t[0]
-        dvar = var_t[0] / var_b[0] - 1.0
-        affected = (dmu2 > 1e-4) | (np.abs(dvar) > 1e-3)
-        if not affected.any():
+        truth, hidden = _measure(base, d, lc, truth)
+        if not truth.affected.any():
             if last is None and attempt + 1 >= NO_CHANGE_ATTEMPTS:
                 break
             continue
-        concealment = float(np.mean(dmu2[affected]))
-        variance_only = float(np.max(dmu2)) < 1e-4
-        if variance_only:
-            concealment = float(np.mean(dvar[affected]))
-        modulation = float(np.ptp(mu_b[0]))
-        c = counts[None, :]
-        fs = base.full_scale_dn
-        n2_t, _ = neg2_log_likelihood(c, mu_t, var_t, np.ones(1), fs)
-        detect = _best_gain_neg2(c, mu_b, var_b, fs) - float(n2_t[0])
-        truth = replace(truth, detectability=detect, concealment=concealment, affected=affected)
         last = (d, geometry, base, truth)
-        if (
-            concealment <= 1.0
-            and float(np.max(np.abs(mu_t[0] - mu_b[0]))) < max(modulation, 1e-12)
-            and detect >= MIN_DETECTABILITY
-        ):
+        if hidden and truth.detectability >= MIN_DETECTABILITY:
             return last
     if last is None:  # no draw changed the curve at all: reported as not concealable
         return d, geometry, base, replace(truth, attempts=-(attempt + 1))
     d, geometry, base, truth = last
     return d, geometry, base, replace(truth, attempts=-(attempt + 1))
+
+
+def _measure(base: Any, d: Any, lc: Any, truth: Truth) -> tuple[Truth, bool]:
+    """The effect's footprint on a draw: affected samples, concealment, core,
+    detectability; and whether it is concealed (mean (Δμ/σ)² ≤ 1, or a mean
+    relative variance excess ≤ 1, and its largest |Δμ| below the curve's own
+    peak-to-peak)."""
+    from rsolc.fit.curve import neg2_log_likelihood
+
+    k = base.dn_per_electron
+    mu_b, var_b = base.expected([d.maneuver], d.axis[None], d.initial[None])
+    mu_t = lc.signal.mean * k
+    var_t = lc.signal.variance * k * k + 1.0 / 12.0
+    dmu2 = (mu_t[0] - mu_b[0]) ** 2 / var_t[0]
+    dvar = var_t[0] / var_b[0] - 1.0
+    affected = (dmu2 > 1e-4) | (np.abs(dvar) > 1e-3)
+    if not affected.any():
+        return replace(truth, affected=affected), False
+    variance_only = float(np.max(dmu2)) < 1e-4
+    concealment = float(np.mean((dvar if variance_only else dmu2)[affected]))
+    c = base.data.counts[None, :]
+    fs = base.full_scale_dn
+    n2_t, _ = neg2_log_likelihood(c, mu_t, var_t, np.ones(1), fs)
+    detect = _best_gain_neg2(c, mu_b, var_b, fs) - float(n2_t[0])
+    truth = replace(
+        truth,
+        detectability=detect,
+        concealment=concealment,
+        affected=affected,
+        core=_core_samples(dvar**2 if variance_only else dmu2),
+    )
+    small = float(np.max(np.abs(mu_t[0] - mu_b[0]))) < max(float(np.ptp(mu_b[0])), 1e-12)
+    return truth, concealment <= 1.0 and small
+
+
+def _core_samples(weight: np.ndarray, share: float = 0.9) -> np.ndarray:
+    """The fewest samples holding ``share`` of the total weight."""
+    order = np.argsort(weight)[::-1]
+    total = float(np.sum(weight))
+    out = np.zeros(weight.size, dtype=bool)
+    if total <= 0:
+        return out
+    k = int(np.searchsorted(np.cumsum(weight[order]), share * total)) + 1
+    out[order[:k]] = True
+    return out
 
 
 def _best_gain_neg2(c: np.ndarray, mu: np.ndarray, var: np.ndarray, full_scale: float) -> float:
@@ -271,13 +302,20 @@ def one(index: int) -> dict[str, Any]:
         e = report["effects"][names.index(true_name)]
         for k, v in truth.setting.values.items():
             s = e["uncertainties"].get(k)
+            lo, hi = e["interval_2sigma"].get(k, [math.nan, math.nan])
             recovered[k] = {
                 "true": v,
                 "fit": e["params"].get(k),
                 "sigma": s,
-                "within_2sigma": bool(s is not None and abs(e["params"][k] - v) <= 2 * s),
+                "interval_2sigma": [lo, hi],
+                # Inside the scanned Δ(−2 ln L) ≤ 4 interval (the curvature's
+                # ±2σ where no scan exists).
+                "within_2sigma": bool(lo <= v <= hi)
+                if math.isfinite(lo)
+                else bool(s is not None and abs(e["params"][k] - v) <= 2 * s),
             }
-    iou = _iou(report["intervals"], problem.data.time_s, truth.affected)
+    core = truth.core if truth.core is not None else truth.affected
+    iou = _iou(report["intervals"], problem.data.time_s, core)
     true_chi2 = _true_chi2_dof(problem, d, truth)
     return {
         "index": index,
@@ -291,6 +329,7 @@ def one(index: int) -> dict[str, Any]:
         "attempts": truth.attempts,
         "concealed": truth.attempts > 0,
         "affected_share": float(np.mean(truth.affected)),
+        "core_share": float(np.mean(core)),
         "iou": iou,
         "chi2_dof_before": report["chi2_dof_before"],
         "chi2_dof_after": report["chi2_dof_after"],
@@ -318,6 +357,7 @@ def _not_concealed_row(index: int, d: Any, truth: Truth) -> dict[str, Any]:
         "attempts": truth.attempts,
         "concealed": False,
         "affected_share": float(np.mean(truth.affected)),
+        "core_share": None,
         "iou": None,
         "chi2_dof_before": None,
         "chi2_dof_after": None,
@@ -416,12 +456,22 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
         mine = [r for r in rows if r["case"] == c]
         kept = [r for r in mine if r["concealed"]]
         rec = [v for r in kept for v in r["recovery"].values()]
-        ious = [r["iou"] for r in kept if r["iou"] is not None and r["affected_share"] < 0.5]
+        ious = [r["iou"] for r in kept if r["iou"] is not None and r["core_share"] < 0.5]
         per_case[c] = {
             "recordings": len(mine),
             "concealed": len(kept),
             "correct": sum(r["correct"] for r in kept),
             "accuracy": float(np.mean([r["correct"] for r in kept])) if kept else None,
+            # The foreign case strictly: not even a parameter change accepted.
+            "accuracy_strict": (
+                float(
+                    np.mean(
+                        [r["correct"] and not r["diagnosed"].startswith("parameter:") for r in kept]
+                    )
+                )
+                if kept
+                else None
+            ),
             "within_2sigma": float(np.mean([v["within_2sigma"] for v in rec])) if rec else None,
             "iou_median": float(np.median(ious)) if ious else None,
         }
