@@ -11,6 +11,7 @@ from rsolc_cli.options import (
     materials_option,
     mesh_option,
     overwrite_option,
+    parallel_options,
     quiet_option,
     search_options,
     seed_option,
@@ -31,15 +32,7 @@ def bench() -> None:
 @click.option("-n", "n_curves", default=20, show_default=True, type=click.IntRange(1, 100_000))
 @seed_option()
 @maneuver_option("The class(es) each fit may choose from (auto: all, ranked by BIC).")
-@click.option(
-    "--workers", default=1, show_default=True, type=click.IntRange(1, 64), help="Local processes."
-)
-@click.option(
-    "--scheduler",
-    default=None,
-    metavar="ADDRESS",
-    help="Fit on an existing dask.distributed scheduler (tcp://host:port) instead.",
-)
+@parallel_options("Fit")
 @search_options
 @click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
@@ -133,15 +126,7 @@ def bench_fit_curve_cmd(
     show_default=True,
     help="Keep each recording's true attitude, or fit it blind (fit-curve, its true class).",
 )
-@click.option(
-    "--workers", default=1, show_default=True, type=click.IntRange(1, 64), help="Local processes."
-)
-@click.option(
-    "--scheduler",
-    default=None,
-    metavar="ADDRESS",
-    help="Diagnose on an existing dask.distributed scheduler (tcp://host:port) instead.",
-)
+@parallel_options("Diagnose")
 @mesh_option(help="Satellite mesh of every recording (default: the 1.5U CubeSat).")
 @materials_option()
 @click.option(

@@ -150,6 +150,28 @@ def site_option(
     return _profile_option("--site", short, help)
 
 
+def parallel_options(verb: str) -> Callable[[FC], FC]:
+    """``--workers`` (local processes) and ``--scheduler`` (a dask address) of a
+    bench; ``verb`` says what runs there."""
+
+    def decorate(f: FC) -> FC:
+        f = click.option(
+            "--scheduler",
+            default=None,
+            metavar="ADDRESS",
+            help=f"{verb} on an existing dask.distributed scheduler (tcp://host:port) instead.",
+        )(f)
+        return click.option(
+            "--workers",
+            default=1,
+            show_default=True,
+            type=click.IntRange(1, 64),
+            help="Local processes.",
+        )(f)
+
+    return decorate
+
+
 def recording_model_options(f: FC) -> FC:
     """``--tle --norad --site --telescope --mesh --materials``: what a recording's
     model needs beyond the recording (fit-curve, diagnose; defaults: the

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -152,27 +153,28 @@ def test_an_effect_that_does_not_apply_is_refused_before_any_work(
     assert not out.exists() and not Path(f"{out}.parts").exists()
 
 
-def test_bench_fit_curve_on_a_scheduler_matches_local_and_scores_the_cnn(
-    tmp_path: Path,
-    shared_pass_cache: None,
-) -> None:
+def _bench_here_and_on_dask(
+    tmp_path: Path, task: str, tiny: tuple[str, ...], *remote_extra: str
+) -> tuple[subprocess.CompletedProcess[str], dict[str, Any]]:
+    """``rsolc bench TASK`` here and on a one-worker local dask cluster; asserts
+    both succeed with the same rows (times aside). Returns the local run and
+    its JSON."""
     from distributed import LocalCluster
 
-    tiny = ("-n", "2", "--seed", "4", "--maneuver", "inactive", "--swarms", "1")
-    tiny += ("--particles", "4", "--iterations", "2", "-q")
-    local = run("bench", "fit-curve", *tiny, "--json", str(tmp_path / "local.json"))
+    local = run("bench", task, *tiny, "--json", str(tmp_path / "local.json"))
     assert local.returncode == 0, local.stderr
     with LocalCluster(
         host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
         remote = run(
             "bench",
-            "fit-curve",
+            task,
             *tiny,
             "--scheduler",
             cluster.scheduler_address,
             "--json",
             str(tmp_path / "dask.json"),
+            *remote_extra,
         )
     assert remote.returncode == 0, remote.stderr
     a, b = (json.loads((tmp_path / f).read_text()) for f in ("local.json", "dask.json"))
@@ -180,6 +182,16 @@ def test_bench_fit_curve_on_a_scheduler_matches_local_and_scores_the_cnn(
     assert [{k: v for k, v in r.items() if k not in drop} for r in a["rows"]] == [
         {k: v for k, v in r.items() if k not in drop} for r in b["rows"]
     ]
+    return local, a
+
+
+def test_bench_fit_curve_on_a_scheduler_matches_local_and_scores_the_cnn(
+    tmp_path: Path,
+    shared_pass_cache: None,
+) -> None:
+    tiny = ("-n", "2", "--seed", "4", "--maneuver", "inactive", "--swarms", "1")
+    tiny += ("--particles", "4", "--iterations", "2", "-q")
+    local, a = _bench_here_and_on_dask(tmp_path, "fit-curve", tiny)
     assert all(r["cnn_class"] in a["class_order"] for r in a["rows"])
     assert sum(map(sum, a["cnn_confusion"])) == 2
     assert "shipped CNN on the same curves" in local.stdout
@@ -191,31 +203,10 @@ def test_bench_diagnose_on_a_scheduler_matches_local(
     tmp_path: Path,
     shared_pass_cache: None,
 ) -> None:
-    from distributed import LocalCluster
-
     tiny = ("-n", "2", "--seed", "4", "-q")
-    local = run("bench", "diagnose", *tiny, "--json", str(tmp_path / "local.json"))
-    assert local.returncode == 0, local.stderr
-    with LocalCluster(
-        host="127.0.0.1", n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        remote = run(
-            "bench",
-            "diagnose",
-            *tiny,
-            "--scheduler",
-            cluster.scheduler_address,
-            "--json",
-            str(tmp_path / "dask.json"),
-            "--plot",
-            str(tmp_path / "d.png"),
-        )
-    assert remote.returncode == 0, remote.stderr
-    a, b = (json.loads((tmp_path / f).read_text()) for f in ("local.json", "dask.json"))
-    drop = ("seconds",)
-    assert [{k: v for k, v in r.items() if k not in drop} for r in a["rows"]] == [
-        {k: v for k, v in r.items() if k not in drop} for r in b["rows"]
-    ]
+    local, a = _bench_here_and_on_dask(
+        tmp_path, "diagnose", tiny, "--plot", str(tmp_path / "d.png")
+    )
     assert [r["case"] for r in a["rows"]] == ["earth_shadow", "earthshine"]
     assert "false alarms on none" not in local.stdout  # no "none" case among two
     assert "earth_shadow" in local.stdout and (tmp_path / "d.png").stat().st_size > 10_000

@@ -16,6 +16,7 @@ never names the effect.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -156,7 +157,7 @@ def simulate_truth(index: int) -> tuple[Any, Any, Any, Truth]:
         effects = () if setting is None else (setting,)
         att = [FixedAxisAttitude(d.maneuver, d.axis, d.initial)]
         try:
-            with registered(CLOUD) if case == FOREIGN else _null():
+            with registered(CLOUD) if case == FOREIGN else contextlib.nullcontext():
                 lc = simulate_curves(
                     st["model"],
                     st["telescope"],
@@ -247,14 +248,6 @@ def _best_gain_neg2(c: np.ndarray, mu: np.ndarray, var: np.ndarray, full_scale: 
     span = math.log10(GAIN_SPAN)
     r = minimize_scalar(f, bounds=(-span, span), method="bounded", options={"xatol": 1e-7})
     return float(min(r.fun, f(0.0)))
-
-
-class _null:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
 
 
 def one(index: int) -> dict[str, Any]:
@@ -387,7 +380,7 @@ def _true_chi2_dof(problem: Any, d: Any, truth: Truth) -> float:
     from rsolc.fit.curve import neg2_log_likelihood
 
     effects = () if truth.setting is None else (truth.setting,)
-    with registered(CLOUD) if truth.case == FOREIGN else _null():
+    with registered(CLOUD) if truth.case == FOREIGN else contextlib.nullcontext():
         p = dc_replace(problem, effects=effects)
         mu, var = p.expected([d.maneuver], d.axis[None], d.initial[None])
     _, chi2 = neg2_log_likelihood(p.data.counts[None, :], mu, var, np.ones(1), p.full_scale_dn)
