@@ -10,8 +10,8 @@ from __future__ import annotations
 import json
 import sys
 
-from rsolc.fit import diagnose_bench as bench
-from rsolc.fit.diagnose import diagnose
+from rsolc.bench import diagnose as bench
+from rsolc.diagnosis.diagnose import diagnose
 from rsolc.plots.diagnose import plot_diagnosis
 
 

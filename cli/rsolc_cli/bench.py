@@ -66,7 +66,7 @@ def bench_fit_curve_cmd(
       rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786
     """
     _check_outputs(json_out, plot_out, scheduler, overwrite)
-    from rsolc.fit.bench import bench_fit_curve
+    from rsolc.bench.fit_curve import bench_fit_curve
     from rsolc.fit.curve import FORMS
 
     classes = list(FORMS) if maneuver == "auto" else [maneuver]
@@ -176,7 +176,7 @@ def bench_diagnose_cmd(
       rsolc bench diagnose -n 200 --seed 3 --attitude fit --scheduler tcp://10.0.0.5:8786
     """
     _check_outputs(json_out, plot_out, scheduler, overwrite)
-    from rsolc.fit.diagnose_bench import bench_diagnose
+    from rsolc.bench.diagnose import bench_diagnose
 
     def say(row: dict[str, object]) -> None:
         if quiet:

@@ -25,10 +25,10 @@ from rsolc_cli.options import (
 )
 
 if TYPE_CHECKING:
-    from rsolc.dataset.recording import Recording
     from rsolc.fit.brdf import FitBounds, FitResult, FitSettings
     from rsolc.fit.curve import CurveProblem
     from rsolc.physics import EffectSetting
+    from rsolc.recordings.recording import Recording
     from rsolc.reflectance.measurements import BrdfMeasurements
 
 
@@ -343,10 +343,11 @@ def fit_curve_cmd(
       rsolc fit-curve track.csv --tle sat.tle --site site.toml --maneuver auto
     """
     _check_curve_outputs(recording, json_out, output, plot_out, overwrite=overwrite)
-    from rsolc.dataset.recording import write_recording
     from rsolc.fileio import atomic_output
-    from rsolc.fit.curve import FORMS, fit_curve, fitted_recording
+    from rsolc.fit.curve import FORMS, fit_curve
     from rsolc.fit.swarm import SwarmSettings
+    from rsolc.recordings.problem import fitted_recording
+    from rsolc.recordings.recording import write_recording
 
     rec, problem = _recording_problem(
         recording, track, channel, tle, norad, site, telescope, mesh, materials, effects
@@ -412,8 +413,8 @@ def _recording_problem(
     effects: tuple[EffectSetting, ...],
 ) -> tuple[Recording, CurveProblem]:
     """The recording and its fit problem (warnings on stderr)."""
-    from rsolc.dataset.recording import read_recording
-    from rsolc.fit.curve import problem_from_recording
+    from rsolc.recordings.problem import problem_from_recording
+    from rsolc.recordings.recording import read_recording
 
     rec = read_recording(recording, track=track, channel=channel)
     problem = problem_from_recording(
@@ -496,10 +497,11 @@ def diagnose_cmd(
       rsolc diagnose track.csv --tle sat.tle --site site.toml --maneuver tumbling
     """
     _check_curve_outputs(recording, json_out, plot_out, overwrite=overwrite)
+    from rsolc.diagnosis.diagnose import diagnose
     from rsolc.fileio import atomic_output
     from rsolc.fit.curve import FORMS
-    from rsolc.fit.diagnose import diagnose, recording_attitude
     from rsolc.fit.swarm import SwarmSettings
+    from rsolc.recordings.problem import recording_attitude
 
     rec, problem = _recording_problem(
         recording, track, channel, tle, norad, site, telescope, mesh, materials, effects

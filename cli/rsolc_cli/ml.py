@@ -350,8 +350,8 @@ def classify(
       rsolc classify curve.ecsv other.csv --json
       rsolc classify data/real/mmt_cara_tracks.csv --track 18905819
     """
-    from rsolc.dataset.recording import TrackError
     from rsolc.ml.classifier import candidate_classifiers
+    from rsolc.recordings.recording import TrackError
     from rsolc_cli.main import EXIT_INPUT, describe_error
 
     chosen = candidate_classifiers(model)
@@ -389,9 +389,9 @@ def _classify_file(
     f: str, chosen: Any, track: str | None, channel: int | None
 ) -> list[dict[str, Any] | BaseException]:
     """classify's result, or the error, for each recording (track) of one file."""
-    from rsolc.dataset.recording import TrackError, read_tracks
     from rsolc.errors import InputError
     from rsolc.ml.classifier import select_classifier
+    from rsolc.recordings.recording import TrackError, read_tracks
 
     try:
         # The model's own minimum is checked on its grid, after resampling.

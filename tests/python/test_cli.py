@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -13,16 +12,8 @@ import pytest
 from rsolc.dataset.jobs import JobInputs
 
 from .conftest import TEST_DATA
+from .harness import run
 from .test_simulate import job  # noqa: F401 - session fixture
-
-
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *args],
-        capture_output=True,
-        text=True,
-        check=False,
-    )
 
 
 @pytest.mark.parametrize(

@@ -6,7 +6,6 @@ import json
 import os
 import stat
 import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,7 @@ from rsolc.reflectance.materials import PARAMETER_NAMES, BeardMaxwell, load_mate
 from rsolc.reflectance.measurements import write_standard_csv
 
 from .conftest import REPO, TEST_DATA
+from .harness import run
 from .test_brdf_fit import TABLE2_AL, median_relative_error, synthetic
 
 LUMOS_SMALL = TEST_DATA / "brdf" / "lumos_small.txt"
@@ -27,15 +27,6 @@ TINY = ("--particles", "20", "--iterations", "2", "--quiet")
 FAST = ("--particles", "200", "--iterations", "30", "--quiet")
 JSON_HEAD = [*PARAMETER_NAMES, "rmse_pso", "rmse_powell", "n_measurements"]
 
-
-def run(*args: str | Path, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=cwd,
-    )
 
 
 def write(path: Path, lines: list[str]) -> Path:

@@ -20,18 +20,13 @@ import pytest
 
 from rsolc.dataset.draws import SimulationConfig
 from rsolc.dataset.jobs import JobInputs, prepare_job, simulate_dataset
-from rsolc.dataset.recording import read_recording
 from rsolc.dataset.store import read_dataset
 from rsolc.geometry.tle import tle_checksum
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_SITE, DEFAULT_TLE, data_path
+from rsolc.recordings.recording import read_recording
 
 from .conftest import TEST_DATA
-
-
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *args], capture_output=True, text=True, check=False
-    )
+from .harness import run
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""diagnose (rsolc.fit.diagnose): the locate step's false-alarm rate and power,
+"""diagnose (rsolc.diagnosis.diagnose): the locate step's false-alarm rate and power,
 the covariates, the candidates, the command's report and refusals, and the
 reduced proof: concealed effects of the bench (seed 1, never used for the
 figures in RESULTS.md) identified blind."""
@@ -12,10 +12,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rsolc.bench import diagnose as bench
+from rsolc.diagnosis.diagnose import locate, shadow_distance_km
 from rsolc.errors import InputError
-from rsolc.fit import diagnose_bench as bench
-from rsolc.fit.diagnose import locate, recording_attitude, shadow_distance_km
 from rsolc.paths import data_path
+from rsolc.recordings.problem import recording_attitude
 
 from .test_cli import run
 

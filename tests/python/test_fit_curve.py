@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from rsolc.attitude.maneuvers import Maneuver
-from rsolc.dataset.recording import read_recording
 from rsolc.errors import InputError
 from rsolc.fit.curve import (
     FORMS,
@@ -22,13 +21,14 @@ from rsolc.fit.curve import (
     axis_vector,
     fit_form,
     neg2_log_likelihood,
-    problem_from_recording,
     profiled_gain,
     rotation_matrix,
     rotvec_of,
 )
 from rsolc.fit.swarm import SwarmSettings
 from rsolc.paths import data_path
+from rsolc.recordings.problem import problem_from_recording
+from rsolc.recordings.recording import read_recording
 
 from .test_cli import run
 
@@ -199,7 +199,7 @@ def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
 
 
 def test_bench_summary_counts_errors_aliases_and_classes() -> None:
-    from rsolc.fit.bench import summarise
+    from rsolc.bench.fit_curve import summarise
 
     made: list[int] = []
 

@@ -35,6 +35,7 @@ from rsolc_cli.demo import mesh_info
 
 from .conftest import DATA
 from .harness import deadline
+from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
 TINY = ("--particles", "20", "--iterations", "2", "--quiet")
@@ -76,14 +77,7 @@ def call(capsys: pytest.CaptureFixture[str], *args: str | Path, seconds: float =
 
 def run(*args: str | Path, env: dict[str, str] | None = None) -> Result:
     """``rsolc ARGS`` as the user runs it (a subprocess)."""
-    out = subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=60,
-        env=None if env is None else {**os.environ, **env},
-    )
+    out = harness_run(*args, env=env, timeout=60)
     return Result(out.returncode, out.stdout, out.stderr)
 
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import h5py
@@ -18,6 +17,7 @@ from rsolc.dataset.jobs import JobInputs, simulate_dataset
 from rsolc.dataset.store import export_curve
 from rsolc.paths import data_path, model_path
 
+from .harness import run as harness_run
 from .test_simulate import job  # noqa: F401 - session fixture
 
 
@@ -28,8 +28,7 @@ def small(job: JobInputs, tmp_path_factory: pytest.TempPathFactory) -> Path:  # 
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    cmd = [sys.executable, "-m", "rsolc_cli.main", *args]
-    return subprocess.run(cmd, capture_output=True, text=True, timeout=120, check=False, cwd=cwd)
+    return harness_run(*args, cwd=cwd, timeout=120)
 
 
 def assert_one_line_error(done: subprocess.CompletedProcess[str], needle: str = "") -> None:

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -24,11 +22,7 @@ from rsolc.ml.preprocess import Preprocessing, prepare, random_gaps, resample
 from rsolc.ml.training import export_model, load_keras, train
 from rsolc.rng import generator
 
-
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *args], capture_output=True, text=True, check=False
-    )
+from .harness import run
 
 
 @pytest.fixture(scope="module")

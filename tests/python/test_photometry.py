@@ -5,23 +5,23 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from rsolc.dataset.photometry import (
+from rsolc.errors import InputError
+from rsolc.ml.classifier import candidate_classifiers, load_classifier
+from rsolc.paths import data_path, model_path
+from rsolc.recordings.photometry import (
     MAG_ZERO_POINT,
     counts_to_magnitude,
     magnitude_to_counts,
 )
-from rsolc.dataset.recording import read_recording, read_tracks
-from rsolc.errors import InputError
-from rsolc.ml.classifier import candidate_classifiers, load_classifier
-from rsolc.paths import data_path, model_path
+from rsolc.recordings.recording import read_recording, read_tracks
+
+from .harness import run
 
 REAL = data_path("real") / "mmt_cara_tracks.csv"
 MMT_HEADER = (
@@ -29,11 +29,6 @@ MMT_HEADER = (
     "# Date Time StdMag Mag Filter Penumbra Distance Phase Channel Track\n"
 )
 
-
-def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *args], capture_output=True, text=True, check=False
-    )
 
 
 def write(path: Path, text: str) -> Path:
@@ -189,7 +184,7 @@ def _counts_curve(duration_s: float, rate_hz: float = 10.0, seed: int = 0) -> An
 
 
 def _recording(t: Any, c: Any) -> Any:
-    from rsolc.dataset.recording import Recording
+    from rsolc.recordings.recording import Recording
 
     return Recording(time_s=np.asarray(t), counts=np.asarray(c))
 

@@ -24,7 +24,6 @@ import pytest
 from rsolc.dataset.block import simulate_block
 from rsolc.dataset.draws import SimulationConfig
 from rsolc.dataset.jobs import JobInputs, simulate_dataset
-from rsolc.dataset.recording import read_recording
 from rsolc.dataset.store import dataset_curve, read_dataset
 from rsolc.errors import InputError
 from rsolc.physics import (
@@ -40,6 +39,7 @@ from rsolc.physics import (
     registered,
 )
 from rsolc.pipeline import BodyDirections, Geometry, Reflection, Signal, StageContext
+from rsolc.recordings.recording import read_recording
 
 from .test_golden import CASES, GOLDEN
 from .test_golden import simulate as golden_curve

@@ -8,11 +8,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rsolc.dataset.recording import read_recording, write_recording
 from rsolc.dataset.store import dataset_curve
 from rsolc.errors import InputError
 from rsolc.plots.curves import plot_curve
 from rsolc.plots.dataset import plot_dataset
+from rsolc.recordings.recording import read_recording, write_recording
 
 from .test_recording import curve_meta, curve_series, write_fake_dataset
 from .test_simulate import Engine, engine, job  # noqa: F401 - session fixtures

@@ -1,5 +1,5 @@
 """Light-curve recordings: the ECSV round trip, plain CSV input, its errors,
-and curves taken from a dataset (rsolc.dataset.recording)."""
+and curves taken from a dataset (rsolc.recordings.recording)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,9 @@ from typing import Any
 import numpy as np
 import pytest
 
-from rsolc.dataset.recording import (
+from rsolc.dataset.store import dataset_curve, load_curve
+from rsolc.errors import InputError
+from rsolc.recordings.recording import (
     Recording,
     as_recording,
     column_unit,
@@ -20,8 +22,6 @@ from rsolc.dataset.recording import (
     read_recording,
     write_recording,
 )
-from rsolc.dataset.store import dataset_curve, load_curve
-from rsolc.errors import InputError
 
 T0 = datetime(2024, 3, 1, 12, 0, 0, tzinfo=timezone.utc).timestamp()
 MATERIALS = ("aluminum", "solar_panel", "white_paint")

@@ -32,12 +32,12 @@ from rsolc.dataset.draws import (
     stratified_split,
 )
 from rsolc.dataset.jobs import JobInputs, prepare_job, simulate_dataset
-from rsolc.dataset.recording import read_recording
 from rsolc.dataset.store import export_curve, read_dataset
 from rsolc.errors import InputError
 from rsolc.geometry.catalog import PassCatalog
 from rsolc.geometry.tle import read_tles, tle_checksum
 from rsolc.radiometry.profiles import Site, Telescope, load_site, load_telescope
+from rsolc.recordings.recording import read_recording
 from rsolc.reflectance.materials import load_material_table
 from rsolc.reflectance.satellite import SatelliteModel, load_satellite
 from rsolc.rng import generator

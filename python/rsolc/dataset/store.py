@@ -24,7 +24,10 @@ from rsolc.dataset.checks import (
     read_rows,
 )
 from rsolc.dataset.draws import SimulationConfig
-from rsolc.dataset.recording import (
+from rsolc.errors import InputError
+from rsolc.hdf5 import SIGNATURE, is_hdf5, open_hdf5
+from rsolc.physics.registry import EffectSetting, effects_from_json, effects_to_json
+from rsolc.recordings.recording import (
     Recording,
     _json_attr,
     _plain,
@@ -32,9 +35,6 @@ from rsolc.dataset.recording import (
     column_unit,
     read_recording,
 )
-from rsolc.errors import InputError
-from rsolc.hdf5 import SIGNATURE, is_hdf5, open_hdf5
-from rsolc.physics.registry import EffectSetting, effects_from_json, effects_to_json
 from rsolc.vocabulary import CLASS_NAMES, SERIES
 
 _SERIES_ORDER = SERIES

@@ -12,7 +12,7 @@ from rsolc.fileio import check_plot_suffix
 from rsolc.plots.common import _pyplot, save_figure
 
 if TYPE_CHECKING:
-    from rsolc.dataset.recording import Recording
+    from rsolc.recordings.recording import Recording
 
 # --------------------------------------------------------------------------- light curves
 
@@ -73,9 +73,9 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
     Parameters
     ----------
     curve : Recording or mapping
-        A :class:`~rsolc.dataset.recording.Recording` (from ``read_recording`` or
+        A :class:`~rsolc.recordings.recording.Recording` (from ``read_recording`` or
         ``dataset_curve``) or a mapping with ``time_s``, ``counts``, the
-        series and ``meta`` (see :func:`rsolc.dataset.recording.as_recording`).
+        series and ``meta`` (see :func:`rsolc.recordings.recording.as_recording`).
     path : str or Path
         Output, ``.png`` or ``.pdf``.
     title : str
@@ -97,7 +97,7 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
     inverted axis (brighter up) as a red dashed line. A curve without those
     series (a plain CSV) gets the upper panel only.
     """
-    from rsolc.dataset.recording import as_recording
+    from rsolc.recordings.recording import as_recording
 
     check_plot_suffix(path)
     rec = as_recording(curve)

@@ -17,7 +17,7 @@ Two multi-track formats (docs/formats.md, "Observed photometry"):
   satellites and tracks per file.
 
 Each track (and filter: a multi-colour track gives one recording per filter,
-``ID-FILTER``) becomes one :class:`~rsolc.dataset.recording.Recording`. MMT
+``ID-FILTER``) becomes one :class:`~rsolc.recordings.recording.Recording`. MMT
 observes with nine cameras whose zero points differ by up to a few tenths of
 a magnitude; where two record the same epoch (at a hand-over the satellite
 is in both fields, the stamps 1 ms or so apart), samples closer than a
@@ -169,7 +169,7 @@ def _num(cell: tuple[str, int], name: str, path: Path, line: int) -> float:
 
 
 def _utc(text: str, path: Path, line: int, column: int) -> float:
-    from rsolc.dataset.recording import parse_utc
+    from rsolc.recordings.recording import parse_utc
 
     try:
         return parse_utc(text).timestamp()
@@ -292,7 +292,7 @@ def read_mmt_native(path: Path, text: str) -> list[_Track]:
 
 def read_cara_csv(path: Path, lines: list[str], header_at: int, names: list[str]) -> list[_Track]:
     """The tracks of a CARA-derived MMT CSV (comma-separated, header at ``header_at``)."""
-    from rsolc.dataset.recording import csv_data_rows
+    from rsolc.recordings.recording import csv_data_rows
 
     missing = [c for c in CARA_COLUMNS if c not in names]
     if missing:
@@ -475,7 +475,7 @@ def track_recordings(
 ) -> list[tuple[Any, list[int]]]:
     """Recordings of the tracks (``track``: that one only), channels merged or one
     kept, each with the line of each of its samples (the first merged row's)."""
-    from rsolc.dataset.recording import Recording
+    from rsolc.recordings.recording import Recording
 
     if track is not None:
         chosen = [tr for tr in tracks if tr.track == str(track)]

@@ -130,8 +130,8 @@ def _cnn_class(block: dict[str, Any]) -> str:
 
 #: The benches that run here or on dask workers: task name -> (module, init, one).
 TASKS: dict[str, tuple[str, str, str]] = {
-    "fit-curve": ("rsolc.fit.bench", "_init", "_one"),
-    "diagnose": ("rsolc.fit.diagnose_bench", "init", "one"),
+    "fit-curve": ("rsolc.bench.fit_curve", "_init", "_one"),
+    "diagnose": ("rsolc.bench.diagnose", "init", "one"),
 }
 
 

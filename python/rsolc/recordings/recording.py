@@ -323,7 +323,7 @@ def read_recording(
         nor a ``#`` comment) names the columns ``time`` and ``counts`` (or
         ``mag``, magnitudes; optional ``counts_err``, ``mag_err``,
         ``range_km``, ``phase_angle_deg``); or a Mini-MegaTORTORA track file
-        (native or CARA's CSV; :mod:`rsolc.dataset.photometry`). In a CSV,
+        (native or CARA's CSV; :mod:`rsolc.recordings.photometry`). In a CSV,
         ``time`` is either seconds (numbers) or ISO-8601 UTC timestamps
         (converted to seconds since the first sample; a naive timestamp is
         UTC, a trailing ``Z`` or an offset is honoured); an empty ``counts``
@@ -387,7 +387,7 @@ def read_tracks(
         lines = _ecsv_data_lines(text)
         _check(rec, p, min_samples, _line_lookup(lines), None)
         return [rec]
-    from rsolc.dataset import photometry
+    from rsolc.recordings import photometry
 
     tracks = None
     rows = text.splitlines()
@@ -837,7 +837,7 @@ def _csv_rows(
     path: Path, lines: list[str], header_at: int, names: list[str], wanted: list[str]
 ) -> tuple[list[str], dict[str, list[float]], list[int]]:
     """Each data row's time as written, the ``wanted`` columns' values, its line."""
-    from rsolc.dataset.photometry import parse_magnitude
+    from rsolc.recordings.photometry import parse_magnitude
 
     i_time = names.index("time")
     at = {c: names.index(c) for c in wanted}
@@ -875,8 +875,8 @@ def _brightness(
     arrays: dict[str, F64], meta: dict[str, Any]
 ) -> tuple[F64, dict[str, F64], dict[str, str]]:
     """Counts, series and units of a plain CSV's columns; magnitudes become a
-    relative flux (rsolc.dataset.photometry), noted in ``meta``."""
-    from rsolc.dataset.photometry import (
+    relative flux (rsolc.recordings.photometry), noted in ``meta``."""
+    from rsolc.recordings.photometry import (
         MAG_ZERO_POINT,
         magnitude_error_to_counts,
         magnitude_to_counts,

@@ -719,35 +719,6 @@ def baseline_state(
     return refit(state, None, attitude_free=True, seed=seed).state, report
 
 
-def recording_attitude(meta: Any) -> tuple[Maneuver, F64, F64]:
-    """The maneuver, axis and initial orientation a recording's metadata carries
-    (``maneuver``, ``axis``, ``initial_orientation``, as rsolc writes them)."""
-    meta = meta if isinstance(meta, dict) else {}
-    missing = [k for k in ("maneuver", "axis", "initial_orientation") if k not in meta]
-    if missing:
-        raise InputError(
-            f"--attitude metadata: the recording's metadata has no {', '.join(missing)}; "
-            "use --attitude fit"
-        )
-    m = meta["maneuver"]
-    if not isinstance(m, dict) or not isinstance(m.get("kind"), str):
-        raise InputError("--attitude metadata: the metadata's maneuver has no kind")
-    fields = ("omega0_deg_s", "half_life_s", "period_s", "alpha_deg_s2", "duration_s")
-    try:
-        maneuver = Maneuver(m["kind"], **{k: float(m[k]) for k in fields if k in m})
-        axis = np.asarray(meta["axis"], dtype=np.float64).reshape(3)
-        initial = np.asarray(meta["initial_orientation"], dtype=np.float64).reshape(3, 3)
-    except (TypeError, ValueError) as exc:
-        raise InputError(
-            f"--attitude metadata: the metadata's attitude is not usable: {exc}"
-        ) from None
-    if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0):
-        raise InputError(f"--attitude metadata: axis {axis.tolist()} is not a direction")
-    if not np.allclose(initial @ initial.T, np.eye(3), atol=1e-6):
-        raise InputError("--attitude metadata: initial_orientation is not a rotation matrix")
-    return maneuver, axis, initial
-
-
 def _metadata_form(m: Maneuver) -> Form:
     """A form whose search vector holds this maneuver's parameters exactly."""
     for forms in FORMS.values():

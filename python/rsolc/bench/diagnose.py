@@ -138,8 +138,8 @@ def _draw_setting(case: str, rng: np.random.Generator) -> EffectSetting | None:
 def simulate_truth(index: int) -> tuple[Any, Any, Any, Truth]:
     """Recording ``index``: (draw, geometry, problem without effect, truth)."""
     from rsolc.attitude.models import FixedAxisAttitude
+    from rsolc.bench.fit_curve import draw_geometry
     from rsolc.dataset.draws import draw_curve
-    from rsolc.fit.bench import draw_geometry
     from rsolc.fit.curve import CurveData, CurveProblem
     from rsolc.pipeline import simulate_curves
     from rsolc.rng import generator
@@ -252,7 +252,7 @@ def _best_gain_neg2(c: np.ndarray, mu: np.ndarray, var: np.ndarray, full_scale: 
 
 def one(index: int) -> dict[str, Any]:
     """Simulate recording ``index``, diagnose it blind, score it."""
-    from rsolc.fit.diagnose import diagnose
+    from rsolc.diagnosis.diagnose import diagnose
     from rsolc.fit.swarm import SwarmSettings
 
     d, _, problem, truth = simulate_truth(index)
@@ -403,7 +403,7 @@ def bench_diagnose(
 ) -> dict[str, Any]:
     """Diagnose recordings 0 … n−1 of ``seed`` (cases in turn) and summarise
     (docs/formats.md, "bench diagnose JSON")."""
-    from rsolc.fit.bench import run_rows
+    from rsolc.bench.fit_curve import run_rows
     from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
 
     args = (
