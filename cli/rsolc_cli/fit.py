@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import click
 
@@ -344,7 +344,7 @@ def fit_curve_cmd(
     """
     _check_curve_outputs(recording, json_out, output, plot_out, overwrite=overwrite)
     from rsolc.fileio import atomic_output
-    from rsolc.fit.curve import FORMS, fit_curve
+    from rsolc.fit.curve import FORMS, fit_curve, summary_line
     from rsolc.fit.swarm import SwarmSettings
     from rsolc.recordings.problem import fitted_recording
     from rsolc.recordings.recording import write_recording
@@ -360,13 +360,7 @@ def fit_curve_cmd(
         swarms=swarms,
         swarm=SwarmSettings(particles=particles, iterations=iterations),
     )
-    m = result["maneuver"]
-    click.echo(
-        f"{result['class']} ({m['kind']}): omega0 = {m['omega0_deg_s']:.3f} deg/s, "
-        f"gain {result['gain']:.3f}, chi2/dof {result['chi2_dof']:.3f} over "
-        f"{result['n_samples']} samples, {len(result['alternatives'])} alternatives "
-        f"within delta-BIC 2 ({result['elapsed_s']:.1f} s)"
-    )
+    click.echo(summary_line(result))
     if json_out is not None:
         text = _finite_json(result, recording)
         with atomic_output(json_out) as tmp:
@@ -497,7 +491,7 @@ def diagnose_cmd(
       rsolc diagnose track.csv --tle sat.tle --site site.toml --maneuver tumbling
     """
     _check_curve_outputs(recording, json_out, plot_out, overwrite=overwrite)
-    from rsolc.diagnosis.diagnose import diagnose
+    from rsolc.diagnosis import diagnose, summary_lines
     from rsolc.fileio import atomic_output
     from rsolc.fit.curve import FORMS
     from rsolc.fit.swarm import SwarmSettings
@@ -544,38 +538,3 @@ def diagnose_cmd(
 
         plot_diagnosis(report, arrays, plot_out)
         click.echo(f"wrote {plot_out}")
-
-
-def summary_lines(report: dict[str, Any]) -> list[str]:
-    """diagnose's readable summary."""
-    out = [
-        f"chi2/dof {report['chi2_dof_before']:.3f} -> {report['chi2_dof_after']:.3f} over "
-        f"{report['n_samples']} samples ({report['elapsed_s']:.0f} s)"
-    ]
-    spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["intervals"]) or "none"
-    out.append(f"intervals departing from the noise model: {spans}")
-    for e in report["effects"]:
-        params = ", ".join(f"{k} = {v:.4g}" for k, v in e["params"].items())
-        ev = e.get("evidence")
-        why = f"; pointed to by {ev['covariate']} ({ev['statistic']})" if ev else ""
-        out.append(f"effect {e['name']}: {params} (delta-BIC {e['delta_bic']:.1f}{why})")
-    for c in report["parameter_changes"]:
-        out.append(
-            f"parameter {c['name']}: {c['before']:.4g} -> {c['after']:.4g} "
-            f"(delta-BIC {c['delta_bic']:.1f})"
-        )
-    if not report["effects"] and not report["parameter_changes"]:
-        big = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["largest_residuals"])
-        out.append(f"no candidate passes delta-BIC 10; largest residuals at {big}")
-    for a in report["anomalies"]:
-        best = a["best_registered"]
-        beaten = f", better than {best['name']} ({best['delta_bic']:.1f})" if best else ""
-        out.append(
-            f"anomaly at {a['centre_s']:.1f} s: {a['amplitude']:+.1%} of the light over "
-            f"~{a['width_s']:.1f} s (delta-BIC {a['delta_bic']:.1f}{beaten}); "
-            "no registered effect explains it"
-        )
-    if report["unexplained"]:
-        spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["unexplained_intervals"])
-        out.append(f"unexplained: the residuals still depart from the noise model at {spans}")
-    return out

@@ -1064,3 +1064,38 @@ def describe_state(state: State) -> dict[str, Any]:
     for k in ("chi2_dof", "bic", "n_samples"):
         out.pop(k, None)
     return out
+
+
+def summary_lines(report: dict[str, Any]) -> list[str]:
+    """diagnose's readable summary, one finding a line."""
+    out = [
+        f"chi2/dof {report['chi2_dof_before']:.3f} -> {report['chi2_dof_after']:.3f} over "
+        f"{report['n_samples']} samples ({report['elapsed_s']:.0f} s)"
+    ]
+    spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["intervals"]) or "none"
+    out.append(f"intervals departing from the noise model: {spans}")
+    for e in report["effects"]:
+        params = ", ".join(f"{k} = {v:.4g}" for k, v in e["params"].items())
+        ev = e.get("evidence")
+        why = f"; pointed to by {ev['covariate']} ({ev['statistic']})" if ev else ""
+        out.append(f"effect {e['name']}: {params} (delta-BIC {e['delta_bic']:.1f}{why})")
+    for c in report["parameter_changes"]:
+        out.append(
+            f"parameter {c['name']}: {c['before']:.4g} -> {c['after']:.4g} "
+            f"(delta-BIC {c['delta_bic']:.1f})"
+        )
+    if not report["effects"] and not report["parameter_changes"]:
+        big = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["largest_residuals"])
+        out.append(f"no candidate passes delta-BIC 10; largest residuals at {big}")
+    for a in report["anomalies"]:
+        best = a["best_registered"]
+        beaten = f", better than {best['name']} ({best['delta_bic']:.1f})" if best else ""
+        out.append(
+            f"anomaly at {a['centre_s']:.1f} s: {a['amplitude']:+.1%} of the light over "
+            f"~{a['width_s']:.1f} s (delta-BIC {a['delta_bic']:.1f}{beaten}); "
+            "no registered effect explains it"
+        )
+    if report["unexplained"]:
+        spans = ", ".join(f"{a:.1f}-{b:.1f} s" for a, b in report["unexplained_intervals"])
+        out.append(f"unexplained: the residuals still depart from the noise model at {spans}")
+    return out

@@ -738,6 +738,17 @@ def fit_curve(
     return out, best
 
 
+def summary_line(result: dict[str, Any]) -> str:
+    """fit-curve's one-line summary of its report."""
+    m = result["maneuver"]
+    return (
+        f"{result['class']} ({m['kind']}): omega0 = {m['omega0_deg_s']:.3f} deg/s, "
+        f"gain {result['gain']:.3f}, chi2/dof {result['chi2_dof']:.3f} over "
+        f"{result['n_samples']} samples, {len(result['alternatives'])} alternatives "
+        f"within delta-BIC 2 ({result['elapsed_s']:.1f} s)"
+    )
+
+
 def best_model(problem: CurveProblem, result: FitResult) -> tuple[F64, F64]:
     """The best fit's expected counts g μ − ½ (DN, Eq. 27's floor) and their σ
     (DN), each (T,)."""
