@@ -36,7 +36,7 @@ from numpy.typing import ArrayLike, NDArray
 from rsolc import _core
 from rsolc.attitude.models import AttitudeModel, BodyFixed, FixedAxisAttitude
 from rsolc.errors import InputError
-from rsolc.noise.counts import digital_counts
+from rsolc.noise.counts import digital_counts, readout_telescope
 from rsolc.physics.registry import STAGES, Effect, EffectSetting, get_effect
 from rsolc.radiometry.profiles import Site, Telescope
 from rsolc.reflectance.satellite import SatelliteModel
@@ -223,18 +223,6 @@ def to_body_frame(geometry: Geometry, attitudes: Sequence[AttitudeModel]) -> Bod
 _CHAIN_FIELDS = ("q_so", "q_sky", "m0", "m", "m_dl", "fraction", "mean", "variance", "snr")
 
 
-def _readout(telescope: Telescope, signal: Signal) -> Telescope:
-    """The ADC as Eq. 27 (same gain) with its clamp widened to the transect's
-    pixels where an effect reads them out one by one."""
-    if signal.readout_pixels is None:
-        return telescope
-    k = max(0, math.ceil(math.log2(max(float(np.max(signal.readout_pixels)), 1.0))))
-    k = min(k, 32 - telescope.adc_bits)
-    return replace(
-        telescope, full_well_e=telescope.full_well_e * 2.0**k, adc_bits=telescope.adc_bits + k
-    )
-
-
 def expected_signal(
     reflection: Reflection,
     geometry: Geometry,
@@ -335,7 +323,7 @@ def simulate_curves(
     signal_e, counts = digital_counts(
         signal.mean,
         signal.variance,
-        _readout(telescope, signal),
+        readout_telescope(telescope, signal.readout_pixels),
         seed=seed,
         first_curve_index=first_curve_index,
         threads=threads,

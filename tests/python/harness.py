@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import resource
 import signal
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import FrameType
 
@@ -34,15 +35,33 @@ def deadline(seconds: float) -> Iterator[None]:
         signal.signal(signal.SIGALRM, previous)
 
 
+def _limit_memory(limit_bytes: int) -> Callable[[], None]:
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
+
+    return limit
+
+
+def _child_env(extra: dict[str, str] | None) -> dict[str, str]:
+    """This environment (plus ``extra``) with PYTHONPATH made absolute: a child
+    that runs in another folder still finds the tree under test."""
+    env = {**os.environ, **(extra or {})}
+    if env.get("PYTHONPATH"):
+        parts = env["PYTHONPATH"].split(os.pathsep)
+        env["PYTHONPATH"] = os.pathsep.join(str(Path(p).resolve()) for p in parts if p)
+    return env
+
+
 def run(
     *args: str | Path,
     cwd: Path | None = None,
     env: dict[str, str] | None = None,
     timeout: float | None = None,
+    memory_bytes: int | None = None,
 ) -> subprocess.CompletedProcess[str]:
     """``rsolc ARGS`` as the user runs it: a subprocess of this Python, output
     captured as text, never raising on its exit status (``env`` adds to the
-    environment)."""
+    environment; ``memory_bytes`` caps the child's address space)."""
     return subprocess.run(
         [sys.executable, "-m", "rsolc_cli.main", *map(str, args)],
         capture_output=True,
@@ -50,5 +69,6 @@ def run(
         check=False,
         cwd=cwd,
         timeout=timeout,
-        env=None if env is None else {**os.environ, **env},
+        env=_child_env(env),
+        preexec_fn=None if memory_bytes is None else _limit_memory(memory_bytes),
     )

@@ -258,7 +258,7 @@ def test_bounds_are_validated() -> None:
     with pytest.raises(InputError, match="bounds of n"):
         DEFAULT_BOUNDS.with_bound("n", math.nan, 3.0)
     with pytest.raises(InputError):
-        FitBounds(lower=(0.0,) * 8, upper=(1.0,) * 7 + (math.inf,), log_scale=(False,) * 8)
+        FitBounds.of(lower=(0.0,) * 8, upper=(1.0,) * 7 + (math.inf,), log_scale=(False,) * 8)
     narrowed = DEFAULT_BOUNDS.with_bound("sigma", 0.01, 0.5)
     assert narrowed.as_dict()["sigma"] == [0.01, 0.5, True]
     assert narrowed.as_dict()["n"] == DEFAULT_BOUNDS.as_dict()["n"]

@@ -15,10 +15,8 @@ import hashlib
 import json
 import os
 import re
-import resource
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -40,6 +38,7 @@ from rsolc.geometry.tle import read_tles
 from rsolc.paths import DEFAULT_TLE, data_path
 
 from .conftest import REPO
+from .harness import run
 from .test_recording import fake_dataset
 
 N, T = 8, 1200
@@ -60,21 +59,10 @@ FUZZ = settings(
 # --------------------------------------------------------------------------- helpers
 
 
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (MEMORY_LIMIT, MEMORY_LIMIT))
-
-
 def cli(*args: str, limit_memory: bool = True) -> subprocess.CompletedProcess[str]:
     """The real CLI in a subprocess, with a time bound (and a memory bound)."""
     start = time.monotonic()
-    res = subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *args],
-        capture_output=True,
-        text=True,
-        check=False,
-        timeout=TIMEOUT_S,
-        preexec_fn=_limit_memory if limit_memory else None,
-    )
+    res = run(*args, timeout=TIMEOUT_S, memory_bytes=MEMORY_LIMIT if limit_memory else None)
     assert time.monotonic() - start < TIMEOUT_S
     return res
 

@@ -31,6 +31,8 @@ from rsolc.physics import (
     Effect,
     EffectSetting,
     Parameter,
+    Signature,
+    Strength,
     effects_from_json,
     effects_to_json,
     get_effect,
@@ -39,7 +41,7 @@ from rsolc.physics import (
     registered,
 )
 from rsolc.pipeline import BodyDirections, Geometry, Reflection, Signal, StageContext
-from rsolc.recordings.recording import read_recording
+from rsolc.recordings import read_recording
 
 from .test_golden import CASES, GOLDEN
 from .test_golden import simulate as golden_curve
@@ -276,17 +278,55 @@ def test_effect_declarations_are_checked() -> None:
     assert "test_noise" not in known_effects()
 
 
+def declaration_problems(e: Effect) -> list[str]:
+    """What an effect must declare beyond its hook, as data: a signature naming
+    covariates diagnose computes, and realistic strengths, with sources, of
+    exactly its free parameters (the diagnose bench draws them)."""
+    from rsolc.diagnosis.evidence import covariate_names
+
+    out = []
+    if e.signature is None or not e.signature.covariates:
+        out.append("no signature covariates")
+    elif not {c for c, _ in e.signature.covariates} <= set(covariate_names()):
+        out.append(f"signature names covariates diagnose does not compute: {e.signature}")
+    if e.strengths is None:
+        out.append("no strengths declared")
+    else:
+        free = {p.name for p in e.parameters if p.free and p.upper > p.lower}
+        if {s.parameter for s in e.strengths} != free:
+            out.append(f"strengths {e.strength_ranges} do not cover its free parameters {free}")
+        if any(not s.source.strip() for s in e.strengths):
+            out.append("a strength without a source")
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(known_effects()))
+def test_every_registered_effect_declares_its_signature_and_strengths(name: str) -> None:
+    assert declaration_problems(get_effect(name)) == []
+
+
+def test_the_declaration_contract_fails_for_an_effect_that_lacks_them() -> None:
+    bare = Effect("bare", "noise", _recorder("bare"), (Parameter("k", 1.0, 0.0, 2.0),))
+    assert declaration_problems(bare) == ["no signature covariates", "no strengths declared"]
+    half = dataclasses.replace(
+        bare,
+        signature=Signature("x", (("airmass", "mean"),)),
+        strengths=(Strength("k", 0.5, 1.5, ""),),
+    )
+    assert declaration_problems(half) == ["a strength without a source"]
+    with pytest.raises(ValueError, match="covariate"):
+        Signature("x", (("humidity", "mean"),))
+    with pytest.raises(ValueError, match="outside its bounds"):
+        dataclasses.replace(bare, strengths=(Strength("k", 0.5, 3.0, "a source"),))
+
+
 def test_cli_unknown_effect_is_one_line_and_exit_2(tmp_path: Path) -> None:
-    import subprocess
-    import sys
+    from .harness import run
 
     out = tmp_path / "d.h5"
-    cmd = [sys.executable, "-m", "rsolc_cli.main", "simulate", "-n", "4", "-o", str(out)]
-    run = subprocess.run(
-        [*cmd, "--physics", "no_such_effect"], capture_output=True, text=True, check=False
-    )
-    assert run.returncode == 2
-    lines = run.stderr.strip().splitlines()
+    done = run("simulate", "-n", "4", "-o", out, "--physics", "no_such_effect")
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "unknown effect 'no_such_effect'; known effects:" in lines[0]
     assert not out.exists()
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -22,6 +22,7 @@ from rsolc import _core
 from rsolc.errors import InputError
 from rsolc.fit.refine import RefineSettings, from_search, praxis_seed, to_search
 from rsolc.fit.swarm import SwarmSettings, run_swarm
+from rsolc.parameters import Parameter
 from rsolc.reflectance.baselines import fit_metrics
 from rsolc.reflectance.materials import PARAMETER_NAMES, BeardMaxwell
 from rsolc.reflectance.measurements import BrdfMeasurements
@@ -34,45 +35,53 @@ REFINE_FTOL_REL = RefineSettings().ftol_rel
 
 @dataclass(frozen=True)
 class FitBounds:
-    """Box of the search, per parameter (order of PARAMETER_NAMES).
+    """Box of the search: one bounded parameter per Beard–Maxwell parameter
+    (order of PARAMETER_NAMES); a log-scaled one is searched in log10 (it spans
+    decades; its lower bound must be > 0). Build it with :meth:`of`."""
 
-    ``log_scale`` marks parameters searched in log10 (they span decades);
-    their lower bounds must be > 0.
-    """
+    parameters: tuple[Parameter, ...]
 
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    log_scale: tuple[bool, ...]
-
-    def __post_init__(self) -> None:
-        for name, lo, hi, log in zip(
-            PARAMETER_NAMES, self.lower, self.upper, self.log_scale, strict=True
-        ):
+    @classmethod
+    def of(
+        cls, lower: tuple[float, ...], upper: tuple[float, ...], log_scale: tuple[bool, ...]
+    ) -> FitBounds:
+        """The box of these bounds (InputError naming a parameter whose bounds are unusable)."""
+        params = []
+        for name, lo, hi, log in zip(PARAMETER_NAMES, lower, upper, log_scale, strict=True):
             if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
                 raise InputError(f"bounds of {name}: need finite lower < upper, got [{lo}, {hi}]")
             if log and lo <= 0:
                 raise InputError(f"bounds of {name}: a log-scaled parameter needs lower > 0")
+            params.append(Parameter(name, lo, lo, hi, log=log))
+        return cls(tuple(params))
+
+    @property
+    def lower(self) -> tuple[float, ...]:
+        return tuple(p.lower for p in self.parameters)
+
+    @property
+    def upper(self) -> tuple[float, ...]:
+        return tuple(p.upper for p in self.parameters)
+
+    @property
+    def log_scale(self) -> tuple[bool, ...]:
+        return tuple(p.log for p in self.parameters)
 
     def with_bound(self, name: str, lower: float, upper: float) -> FitBounds:
         """A copy with one parameter's bounds replaced."""
         i = PARAMETER_NAMES.index(name)
         lo, hi = list(self.lower), list(self.upper)
         lo[i], hi[i] = lower, upper
-        return replace(self, lower=tuple(lo), upper=tuple(hi))
+        return FitBounds.of(tuple(lo), tuple(hi), self.log_scale)
 
     def as_dict(self) -> dict[str, list[float | bool]]:
         """JSON-ready form: name -> [lower, upper, log]."""
-        return {
-            n: [lo, hi, log]
-            for n, lo, hi, log in zip(
-                PARAMETER_NAMES, self.lower, self.upper, self.log_scale, strict=True
-            )
-        }
+        return {p.name: [p.lower, p.upper, p.log] for p in self.parameters}
 
 
 #: The paper's box (Sect. 6.1 / the issue): holds Table 2, too narrow for
 #: glossy real surfaces.
-PAPER_BOUNDS = FitBounds(
+PAPER_BOUNDS = FitBounds.of(
     lower=(1.0, 0.0, 0.01, 0.001, 0.001, 0.0, 0.0, 0.0),
     upper=(5.0, 6.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0),
     log_scale=(False,) * 8,
@@ -81,7 +90,7 @@ PAPER_BOUNDS = FitBounds(
 #: rsolc's default box: the paper's for n, k, rho_d, rho_v; sigma down to
 #: 1e-3 (specular peaks of 1e3–5e4 sr^-1 need sigma ~ 1e-3), B up to 100,
 #: and sigma, psi, Omega, B searched in log10 because they span decades.
-DEFAULT_BOUNDS = FitBounds(
+DEFAULT_BOUNDS = FitBounds.of(
     lower=(1.0, 0.0, 1e-3, 1e-3, 1e-3, 1e-5, 0.0, 0.0),
     upper=(5.0, 6.0, 1.0, 1.0, 1.0, 100.0, 1.0, 1.0),
     log_scale=(False, False, True, True, True, True, False, False),

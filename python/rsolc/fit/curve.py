@@ -19,8 +19,8 @@ several independent swarms (docs/physics.md §20).
 
 from __future__ import annotations
 
+import functools
 import math
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -28,14 +28,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rsolc.attitude.maneuvers import KIND_CLASS, Maneuver
+from rsolc.attitude.maneuvers import Maneuver
 from rsolc.attitude.models import FixedAxisAttitude
 from rsolc.errors import InputError
-from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
-from rsolc.fit.refine import RefineSettings, praxis_seed
-from rsolc.fit.swarm import SwarmSettings, swarm_candidates
+from rsolc.noise.counts import (
+    FLOOR_OFFSET_DN,
+    counts_expectation,
+    dn_per_electron,
+    full_scale_dn,
+    readout_telescope,
+    unit_gain_counts,
+)
+from rsolc.parameters import Parameter
 from rsolc.physics.registry import EffectSetting
-from rsolc.pipeline import Geometry, expected_curves
+from rsolc.pipeline import Geometry, Signal, expected_curves
 from rsolc.radiometry.profiles import Site, Telescope
 from rsolc.reflectance.satellite import SatelliteModel
 
@@ -45,24 +51,34 @@ F64 = NDArray[np.float64]
 MIN_SAMPLES = 50
 #: Gain searched within [1/GAIN_SPAN, GAIN_SPAN] (profiled in between).
 GAIN_SPAN = 1.5
-#: Eq. 27 floors the scaled signal, so a count's expectation is the signal in
-#: DN less half a count (σ ≫ 1 DN).
-FLOOR_OFFSET_DN = 0.5
 
 
 @dataclass(frozen=True)
 class Form:
     """One maneuver form and the box of its own parameters.
 
-    ``names`` are Maneuver fields except ``t_stop_s`` (the constant forms'
-    deceleration is α = ω0 / t_stop); ``log`` marks parameters searched in log10.
+    Its parameters are Maneuver fields except ``t_stop_s`` (the constant forms'
+    deceleration is α = ω0 / t_stop); a log-scaled one is searched in log10.
     """
 
     kind: str
-    names: tuple[str, ...]
-    lower: tuple[float, ...]
-    upper: tuple[float, ...]
-    log: tuple[bool, ...]
+    parameters: tuple[Parameter, ...] = ()
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def lower(self) -> tuple[float, ...]:
+        return tuple(p.lower for p in self.parameters)
+
+    @property
+    def upper(self) -> tuple[float, ...]:
+        return tuple(p.upper for p in self.parameters)
+
+    @property
+    def log(self) -> tuple[bool, ...]:
+        return tuple(p.log for p in self.parameters)
 
     def maneuver(self, values: Sequence[float], duration_s: float) -> Maneuver:
         """The Maneuver of these parameter values."""
@@ -73,41 +89,24 @@ class Form:
         return Maneuver(self.kind, duration_s=duration_s, **p)
 
 
-#: The forms of each class (bounds: the dataset's ranges, docs/physics.md §10, widened).
+# The forms' parameters (bounds: the dataset's ranges, docs/physics.md §10,
+# widened; defaults: typical values, never used as starts).
+_OMEGA0 = Parameter("omega0_deg_s", 5.0, 0.0, 40.0, "deg/s", doc="initial spin rate")
+_HALF_LIFE = Parameter("half_life_s", 30.0, 1.0, 240.0, "s", doc="damping half-life", log=True)
+_PERIOD = Parameter("period_s", 30.0, 1.0, 120.0, "s", doc="oscillation period", log=True)
+_T_STOP = Parameter("t_stop_s", 60.0, 10.0, 480.0, "s", doc="time to stop, ω0/α", log=True)
+
+#: The forms of each class.
 FORMS: dict[str, tuple[Form, ...]] = {
-    "inactive": (Form("inactive", (), (), (), ()),),
-    "tumbling": (Form("tumbling", ("omega0_deg_s",), (0.0,), (40.0,), (False,)),),
+    "inactive": (Form("inactive"),),
+    "tumbling": (Form("tumbling", (_OMEGA0,)),),
     "stabilizing": (
-        Form(
-            "stabilizing_damped",
-            ("omega0_deg_s", "half_life_s", "period_s"),
-            (0.0, 1.0, 1.0),
-            (40.0, 240.0, 120.0),
-            (False, True, True),
-        ),
-        Form(
-            "stabilizing_constant",
-            ("omega0_deg_s", "t_stop_s"),
-            (0.0, 10.0),
-            (40.0, 480.0),
-            (False, True),
-        ),
+        Form("stabilizing_damped", (_OMEGA0, _HALF_LIFE, _PERIOD)),
+        Form("stabilizing_constant", (_OMEGA0, _T_STOP)),
     ),
     "accelerating": (
-        Form(
-            "accelerating_damped",
-            ("omega0_deg_s", "half_life_s", "period_s"),
-            (0.0, 1.0, 1.0),
-            (40.0, 240.0, 120.0),
-            (False, True, True),
-        ),
-        Form(
-            "accelerating_constant",
-            ("omega0_deg_s", "t_stop_s"),
-            (0.0, 10.0),
-            (40.0, 480.0),
-            (False, True),
-        ),
+        Form("accelerating_damped", (_OMEGA0, _HALF_LIFE, _PERIOD)),
+        Form("accelerating_constant", (_OMEGA0, _T_STOP)),
     ),
 }
 
@@ -133,6 +132,20 @@ def axis_vector(cos_theta: float, phi: float) -> F64:
     """The unit axis of polar-angle cosine and azimuth."""
     s = math.sqrt(max(0.0, 1.0 - cos_theta * cos_theta))
     return np.array([s * math.cos(phi), s * math.sin(phi), cos_theta])
+
+
+def rotvec_of(r: F64) -> F64:
+    """The rotation vector of a rotation matrix (angle in [0, π])."""
+    angle = math.acos(max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0)))
+    if angle < 1e-12:
+        return np.zeros(3)
+    if math.pi - angle < 1e-6:
+        # Near a half turn: the axis from the symmetric part.
+        m = (r + np.eye(3)) / 2.0
+        axis = m[int(np.argmax(np.diag(m)))]
+        return np.asarray(axis / np.linalg.norm(axis) * angle)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    return np.asarray(w / (2.0 * math.sin(angle)) * angle)
 
 
 @dataclass(frozen=True)
@@ -206,19 +219,36 @@ class CurveProblem:
             return self.duration_s
         return max(float(self.data.time_s[-1] - self.data.time_s[0]) + 1e-9, 1.0)
 
-    @property
+    @functools.cached_property
     def full_scale_dn(self) -> float:
-        """The ADC's largest count, 2^b − 1."""
-        return float(2**self.telescope.adc_bits - 1)
+        """The recording's largest count: the ADC's 2^b − 1, widened as the
+        pipeline widens it where an effect reads the transect's pixels out one
+        by one (saturation; rsolc.noise.counts.readout_telescope)."""
+        if not self.effects:
+            return full_scale_dn(self.telescope)
+        signal = self._signal([Maneuver("inactive")], np.array([[0.0, 0.0, 1.0]]), np.eye(3)[None])
+        return full_scale_dn(readout_telescope(self.telescope, signal.readout_pixels))
 
     @property
     def dn_per_electron(self) -> float:
         """Eq. 27's gain, DN per electron."""
-        return float(2.0**self.telescope.adc_bits / self.telescope.full_well_e)
+        return dn_per_electron(self.telescope)
 
     def expected(self, maneuvers: Sequence[Maneuver], axes: F64, initials: F64) -> tuple[F64, F64]:
         """Expected counts μ (DN) and their variance (DN², digitisation included) of P
-        attitudes at unit gain, each (P, T): one batched pipeline call."""
+        attitudes at unit gain, each (P, T): one batched pipeline call, the
+        noise stage's expectation (rsolc.noise.counts.unit_gain_counts)."""
+        signal = self._signal(maneuvers, axes, initials)
+        mean, variance = signal.mean, signal.variance
+        if self.modulation is not None:
+            # The object's light times m: its shot noise scales with it, the
+            # background's does not.
+            m = self.modulation[None, :]
+            variance = variance + (m - 1.0) * mean
+            mean = mean * m
+        return unit_gain_counts(mean, variance, self.telescope)
+
+    def _signal(self, maneuvers: Sequence[Maneuver], axes: F64, initials: F64) -> Signal:
         p = len(maneuvers)
         g = self.geometry
         rows = {
@@ -238,15 +268,7 @@ class CurveProblem:
             effects=self.effects,
             threads=self.threads,
         )
-        k = self.dn_per_electron
-        mean, variance = signal.mean, signal.variance
-        if self.modulation is not None:
-            # The object's light times m: its shot noise scales with it, the
-            # background's does not.
-            m = self.modulation[None, :]
-            variance = variance + (m - 1.0) * mean
-            mean = mean * m
-        return mean * k, variance * k * k + 1.0 / 12.0
+        return signal
 
 
 def profiled_gain(counts: F64, mu: F64, var: F64) -> F64:
@@ -287,8 +309,7 @@ def neg2_log_likelihood(
 
     g = np.asarray(gain, dtype=np.float64)[..., None]
     # Eq. 27 floors: a count c stands for a signal in [c, c + 1), E[c] = g mu - 1/2.
-    model = g * mu - FLOOR_OFFSET_DN
-    v = g * g * (var - 1.0 / 12.0) + 1.0 / 12.0
+    model, v = counts_expectation(mu, var, g)
     sd = np.sqrt(v)
     valid = np.isfinite(counts)
     low = valid & (counts <= 0.0)
@@ -332,7 +353,57 @@ class FitResult:
         return float(self.chi2 / max(self.n_samples - self.n_parameters, 1))
 
 
-def _unpack(form: Form, u: F64) -> tuple[F64, F64, list[float]]:
+@dataclass(frozen=True)
+class CurveModel:
+    """One recording's model under one maneuver form, as fits and diagnose use it.
+
+    A search vector ``u`` holds the attitude (:data:`ATTITUDE_NAMES`: the rotation
+    vector of R0, the axis's cos θ and φ) then the form's own parameters (log10
+    where log-scaled); a photometric gain g is given as log10 g.
+    """
+
+    problem: CurveProblem
+    form: Form
+
+    @property
+    def box(self) -> tuple[F64, F64]:
+        """Bounds of the search vector."""
+        return search_box(self.form)
+
+    def unpack(self, u: F64) -> tuple[F64, F64, list[float]]:
+        """(R0, axis, the form's parameter values) of a search vector."""
+        return unpack(self.form, u)
+
+    def maneuver(self, u: F64) -> Maneuver:
+        """The maneuver of a search vector (the problem's duration)."""
+        _, _, values = unpack(self.form, u)
+        return self.form.maneuver(values, self.problem.maneuver_duration_s)
+
+    def expected(self, u: F64) -> tuple[F64, F64]:
+        """Unit-gain μ (DN) and variance (DN²) of one search vector, each (1, T)."""
+        return model_at(self.problem, self.form, u)
+
+    def counts(self, u: F64, log_gain: float) -> tuple[F64, F64]:
+        """The expected counts g μ − ½ (DN, Eq. 27's floor) and their σ (DN), each (T,)."""
+        mu, var = self.expected(u)
+        model, v = counts_expectation(mu[0], var[0], 10.0**log_gain)
+        return np.asarray(model), np.asarray(np.sqrt(v))
+
+    def neg2(self, us: F64, gains: F64 | None) -> F64:
+        """−2 ln L of each row of ``us`` at ``gains`` (None: profiled); inf where not finite."""
+        return neg2_costs(self.problem, self.form, us, gains)
+
+    def chi2(self, u: F64, log_gain: float) -> float:
+        """χ² of one search vector at gain 10^log_gain (clamped samples as in the fit)."""
+        mu, var = self.expected(u)
+        p = self.problem
+        _, chi2 = neg2_log_likelihood(
+            p.data.counts[None, :], mu, var, np.array([10.0**log_gain]), p.full_scale_dn
+        )
+        return float(chi2[0])
+
+
+def unpack(form: Form, u: F64) -> tuple[F64, F64, list[float]]:
     """Search vector → (R0, axis, form parameter values)."""
     r0 = rotation_matrix(u[:3])
     axis = axis_vector(float(u[3]), float(u[4]))
@@ -341,17 +412,17 @@ def _unpack(form: Form, u: F64) -> tuple[F64, F64, list[float]]:
     return r0, axis, values
 
 
-def _box(form: Form) -> tuple[F64, F64]:
+def search_box(form: Form) -> tuple[F64, F64]:
     lo = [np.log10(v) if lg else v for v, lg in zip(form.lower, form.log, strict=True)]
     hi = [np.log10(v) if lg else v for v, lg in zip(form.upper, form.log, strict=True)]
     return np.concatenate([_ATT_LO, lo]), np.concatenate([_ATT_HI, hi])
 
 
-def _costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64:
+def neg2_costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64:
     """−2 ln L of each search vector (rows); ``gains`` None: profiled."""
     mans, axes, initials = [], [], []
     for u in us:
-        r0, axis, values = _unpack(form, u)
+        r0, axis, values = unpack(form, u)
         mans.append(form.maneuver(values, problem.maneuver_duration_s))
         axes.append(axis)
         initials.append(r0)
@@ -362,316 +433,17 @@ def _costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) -> F64
     return np.asarray(np.where(np.isfinite(neg2), neg2, np.inf))
 
 
-def rate_candidates(data: CurveData, n_peaks: int = 3) -> list[float]:
-    """Spin rates (deg/s) a periodogram of the counts suggests: the strongest
-    Lomb–Scargle peaks f (gaps skipped) as ω0 = 360 f / k for k = 1, 2, 4 (a
-    body with two- or four-fold symmetry repeats its curve 2 or 4 times a turn)."""
-    from astropy.timeseries import LombScargle  # type: ignore[import-untyped, unused-ignore]
-
-    ok = data.valid
-    t, c = data.time_s[ok], data.counts[ok]
-    span = float(t[-1] - t[0])
-    if span <= 0 or np.ptp(c) == 0:
-        return []
-    dt = float(np.median(np.diff(t)))
-    freq = np.linspace(1.0 / span, 0.5 / dt, 4000)
-    power = LombScargle(t, c).power(freq)
-    peaks = np.flatnonzero((power[1:-1] > power[:-2]) & (power[1:-1] > power[2:])) + 1
-    top = peaks[np.argsort(power[peaks])[::-1][:n_peaks]]
-    return [float(360.0 * freq[i] / k) for i in top for k in (1, 2, 4)]
-
-
-def _initial_positions(
-    form: Form, lo: F64, hi: F64, particles: int, rates: Sequence[float], rng: Any, first: int
-) -> F64 | None:
-    """Uniform starts in the box; where the form has ω0, half the particles start
-    at the periodogram's candidate rates (in turn). ``first``: the column of the
-    form's first parameter."""
-    if "omega0_deg_s" not in form.names or not rates:
-        return None
-    pos = rng.uniform(lo, hi, size=(particles, lo.size))
-    col = first + form.names.index("omega0_deg_s")
-    usable = [r for r in rates if lo[col] <= r <= hi[col]]
-    for i in range(particles // 2):
-        if usable:
-            pos[i, col] = usable[i % len(usable)]
-    return np.asarray(pos)
-
-
-#: Phases about the axis scanned for each swarm particle (profiled, not searched).
-N_PHASES = 24
-#: The swarm stage works on about this many samples (every k-th).
-COARSE_SAMPLES = 300
-#: Distinct optima of each swarm screened by a short refinement (1: its best only).
-CANDIDATES = 3
-#: Evaluations of each screening refinement (on the coarse curve).
-SCREEN_EVALUATIONS = 400
-
-
-def _turn(axis: F64, angle: F64) -> F64:
-    """Rotations (N, 3, 3) by ``angle`` (N,) about the unit ``axis``."""
-    k = axis / np.linalg.norm(axis)
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    a = np.asarray(angle)[:, None, None]
-    return np.asarray(np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx))
-
-
-def _aligning(k_body: F64, k_obs: F64) -> F64:
-    """A rotation Q with Q k_body = k_obs (the shortest)."""
-    v = np.cross(k_body, k_obs)
-    c = float(k_body @ k_obs)
-    if np.linalg.norm(v) < 1e-12:
-        if c > 0:
-            return np.eye(3)
-        perp = np.cross(k_body, [1.0, 0.0, 0.0])
-        if np.linalg.norm(perp) < 1e-6:
-            perp = np.cross(k_body, [0.0, 1.0, 0.0])
-        return np.asarray(_turn(perp, np.array([math.pi]))[0])
-    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    return np.asarray(np.eye(3) + vx + vx @ vx / (1.0 + c))
-
-
-def rotvec_of(r: F64) -> F64:
-    """The rotation vector of a rotation matrix (angle in [0, π])."""
-    angle = math.acos(max(-1.0, min(1.0, (float(np.trace(r)) - 1.0) / 2.0)))
-    if angle < 1e-12:
-        return np.zeros(3)
-    if math.pi - angle < 1e-6:
-        # Near a half turn: the axis from the symmetric part.
-        m = (r + np.eye(3)) / 2.0
-        axis = m[int(np.argmax(np.diag(m)))]
-        return np.asarray(axis / np.linalg.norm(axis) * angle)
-    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    return np.asarray(w / (2.0 * math.sin(angle)) * angle)
-
-
-def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArray[np.int64]]:
-    """Swarm stage: each row (cosθ_obs, φ_obs, cosθ_body, φ_body, form params...)
-    with R0 = R_k(ψ) Q, Q taking the body axis to the observation-frame axis,
-    at N_PHASES phases ψ: the best −2 ln L of each row and its phase index."""
-    psi = 2.0 * math.pi * np.arange(N_PHASES) / N_PHASES
-    mans, axes, initials = [], [], []
-    for u in us:
-        k_obs = axis_vector(float(u[0]), float(u[1]))
-        k_body = axis_vector(float(u[2]), float(u[3]))
-        own = u[4 : 4 + len(form.names)]
-        values = [10.0**v if lg else v for v, lg in zip(own, form.log, strict=True)]
-        man = form.maneuver(values, problem.maneuver_duration_s)
-        q = _aligning(k_body, k_obs)
-        for r in _turn(k_obs, psi):
-            mans.append(man)
-            axes.append(k_obs)
-            initials.append(r @ q)
-    mu, var = problem.expected(mans, np.array(axes), np.array(initials))
-    c = problem.data.counts[None, :]
-    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var), problem.full_scale_dn)
-    neg2 = np.where(np.isfinite(neg2), neg2, np.inf).reshape(len(us), N_PHASES)
-    return np.asarray(neg2.min(axis=1)), np.asarray(neg2.argmin(axis=1))
-
-
-def _phase_box(form: Form) -> tuple[F64, F64]:
-    lo, hi = _box(form)
-    return (
-        np.concatenate([[-1.0, -math.pi, -1.0, -math.pi], lo[5:]]),
-        np.concatenate([[1.0, math.pi, 1.0, math.pi], hi[5:]]),
-    )
-
-
-def _from_phase_space(form: Form, u: F64, phase: int) -> F64:
-    """The search vector (rotation vector of R0, axis, form params) of a phase-space row."""
-    k_obs = axis_vector(float(u[0]), float(u[1]))
-    k_body = axis_vector(float(u[2]), float(u[3]))
-    r0 = _turn(k_obs, np.array([2.0 * math.pi * phase / N_PHASES]))[0] @ _aligning(k_body, k_obs)
-    return np.concatenate([rotvec_of(r0), [u[0], u[1]], u[4:]])
-
-
-def _start(
-    problem: CurveProblem, coarse: CurveProblem, form: Form, u: F64, lo_g: F64, hi_g: F64
-) -> F64:
-    """A refinement start (search vector and log10 gain) from a phase-space row:
-    its best phase on the coarse curve, its profiled gain on the full one."""
-    _, phase = _phase_costs(coarse, form, u[None, :])
-    best = np.clip(_from_phase_space(form, u, int(phase[0])), lo_g[:-1], hi_g[:-1])
-    mu, var = _model_at(problem, form, best)
-    g0 = float(profiled_gain(problem.data.counts[None, :], mu, var)[0])
-    return np.asarray(np.clip(np.concatenate([best, [math.log10(g0)]]), lo_g, hi_g))
-
-
-def fit_form(
-    problem: CurveProblem,
-    form: Form,
-    *,
-    seed: int = 0,
-    swarms: int = CURVE_SWARMS,
-    swarm: SwarmSettings | None = None,
-    refine: RefineSettings | None = None,
-) -> FitResult:
-    """The best fit of one maneuver form: ``swarms`` independent swarms, each
-    refined by PRAXIS (attitude, form parameters and log10 gain together)."""
-    from rsolc import _core
-
-    settings = swarm or SwarmSettings(particles=CURVE_PARTICLES, iterations=CURVE_ITERATIONS)
-    ref = refine or RefineSettings(max_evaluations=3000, xtol_rel=1e-8, ftol_rel=1e-12)
-    from rsolc.rng import generator
-
-    lo, hi = _box(form)
-    plo, phi = _phase_box(form)
-    optima: list[tuple[float, F64]] = []
-    evaluations = 0
-    rates = rate_candidates(problem.data)
-    coarse = problem.subsampled(max(1, problem.data.time_s.size // COARSE_SAMPLES))
-    for run in range(swarms):
-        init = _initial_positions(
-            form, plo, phi, settings.particles, rates, generator(seed, run, "curve-init"), 4
-        )
-
-        def objective(us: F64) -> F64:
-            return _phase_costs(coarse, form, np.asarray(us))[0]
-
-        _, candidates = swarm_candidates(
-            objective,
-            plo,
-            phi,
-            settings,
-            seed=seed,
-            run=run,
-            stream=f"curve-{form.kind}",
-            init_pos=init,
-            count=CANDIDATES,
-        )
-        evaluations += settings.particles * settings.iterations * N_PHASES
-        lo_g = np.concatenate([lo, [-math.log10(GAIN_SPAN)]])
-        hi_g = np.concatenate([hi, [math.log10(GAIN_SPAN)]])
-        starts = [_start(problem, coarse, form, u, lo_g, hi_g) for u in candidates]
-        x0 = starts[0]
-        if len(starts) > 1 and ref.enabled:
-            # Screen the swarm's distinct optima by a short refinement on the
-            # coarse curve; the best goes on to the full refinement.
-            def coarse_one(x: F64) -> float:
-                return float(_costs(coarse, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])
-
-            screened = []
-            for k, xs in enumerate(starts):
-                r = _core.refine_praxis(
-                    coarse_one,
-                    xs,
-                    lo_g,
-                    hi_g,
-                    1e-4,
-                    1e-6,
-                    SCREEN_EVALUATIONS,
-                    praxis_seed(seed, run * CANDIDATES + k, f"curve-{form.kind}-screen"),
-                )
-                evaluations += int(r["evaluations"])
-                screened.append((float(r["value"]), np.asarray(r["x"])))
-            x0 = min(screened, key=lambda v: v[0])[1]
-
-        def one(x: F64) -> float:
-            return float(_costs(problem, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])
-
-        if ref.enabled:
-            r = _core.refine_praxis(
-                one,
-                np.clip(x0, lo_g, hi_g),
-                lo_g,
-                hi_g,
-                ref.xtol_rel,
-                ref.ftol_rel,
-                ref.max_evaluations,
-                praxis_seed(seed, run, f"curve-{form.kind}-praxis"),
-            )
-            x, value = np.asarray(r["x"]), float(r["value"])
-            evaluations += int(r["evaluations"])
-        else:
-            x, value = x0, one(x0)
-        optima.append((value, x))
-    optima.sort(key=lambda o: o[0])
-    value, x = optima[0]
-    mu, var = _model_at(problem, form, x[:-1])
-    _, chi2 = neg2_log_likelihood(
-        problem.data.counts[None, :], mu, var, np.array([10.0 ** x[-1]]), problem.full_scale_dn
-    )
-    n = int(np.count_nonzero(problem.data.valid))
-    return FitResult(
-        form=form,
-        x=x,
-        neg2_log_l=value,
-        chi2=float(chi2[0]),
-        n_samples=n,
-        n_parameters=x.size,
-        evaluations=evaluations,
-        optima=optima,
-    )
-
-
-def _model_at(problem: CurveProblem, form: Form, u: F64) -> tuple[F64, F64]:
-    r0, axis, values = _unpack(form, u)
+def model_at(problem: CurveProblem, form: Form, u: F64) -> tuple[F64, F64]:
+    r0, axis, values = unpack(form, u)
     return problem.expected(
         [form.maneuver(values, problem.maneuver_duration_s)], axis[None, :], r0[None, :, :]
     )
 
 
-def curvature_uncertainties(problem: CurveProblem, result: FitResult) -> dict[str, float]:
-    """1σ of each search parameter from the curvature of −2 ln L at the optimum:
-    covariance = 2 H⁻¹, H by central differences (all stencil points in one
-    batched evaluation). NaN where the curvature is not positive definite (a
-    degenerate direction, e.g. the axis of a body spinning about it)."""
-    form = result.form
-    x = result.x
-    d = x.size
-    lo, hi = _box(form)
-    span = np.concatenate([hi - lo, [2.0 * math.log10(GAIN_SPAN)]])
-    h = 1e-3 * span
-    points = [x]
-    for i in range(d):
-        for sign in (1.0, -1.0):
-            e = x.copy()
-            e[i] += sign * h[i]
-            points.append(e)
-    pairs = [(i, j) for i in range(d) for j in range(i + 1, d)]
-    for i, j in pairs:
-        for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-            e = x.copy()
-            e[i] += si * h[i]
-            e[j] += sj * h[j]
-            points.append(e)
-    pts = np.array(points)
-    f = _costs(problem, form, pts[:, :-1], 10.0 ** pts[:, -1])
-    f0 = f[0]
-    hess = np.empty((d, d))
-    for i in range(d):
-        hess[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2.0 * f0) / h[i] ** 2
-    base = 1 + 2 * d
-    for k, (i, j) in enumerate(pairs):
-        pp, pm, mp, mm = f[base + 4 * k : base + 4 * k + 4]
-        hess[i, j] = hess[j, i] = (pp - pm - mp + mm) / (4.0 * h[i] * h[j])
-    names = [*ATTITUDE_NAMES, *form.names, "log10_gain"]
-    try:
-        cov = 2.0 * np.linalg.inv(hess)
-        sigma = np.sqrt(np.where(np.diag(cov) > 0, np.diag(cov), np.nan))
-        if (
-            not np.all(np.isfinite(np.linalg.eigvalsh(hess)))
-            or np.min(np.linalg.eigvalsh(hess)) <= 0
-        ):
-            sigma = np.where(np.diag(hess) > 0, sigma, np.nan)
-    except np.linalg.LinAlgError:
-        sigma = np.full(d, np.nan)
-    out = {}
-    for name, value, s_i, lg in zip(
-        names, x, sigma, (False,) * 5 + form.log + (True,), strict=True
-    ):
-        if lg:  # searched in log10: the parameter's own 1 sigma
-            key = name.removeprefix("log10_")
-            out[key] = float(10.0**value * math.log(10.0) * s_i)
-        else:
-            out[name] = float(s_i)
-    return out
-
-
 def describe(result: FitResult, duration_s: float) -> dict[str, Any]:
     """The fit as JSON-ready values (the keys of docs/formats.md, "fit-curve JSON")."""
     form = result.form
-    r0, axis, values = _unpack(form, result.x[:-1])
+    r0, axis, values = unpack(form, result.x[:-1])
     maneuver = form.maneuver(values, duration_s)
     return {
         "class": maneuver.label,
@@ -692,52 +464,6 @@ def describe(result: FitResult, duration_s: float) -> dict[str, Any]:
     }
 
 
-def fit_curve(
-    problem: CurveProblem,
-    classes: Sequence[str],
-    *,
-    seed: int = 0,
-    swarms: int = CURVE_SWARMS,
-    swarm: SwarmSettings | None = None,
-    refine: RefineSettings | None = None,
-) -> tuple[dict[str, Any], FitResult]:
-    """Fit every form of the classes named and rank by BIC; alternatives within
-    ΔBIC 2 of the best are listed. Returns the report (docs/formats.md,
-    "fit-curve JSON") and the best form's FitResult."""
-    t0 = time.perf_counter()
-    unknown = [c for c in classes if c not in FORMS]
-    if unknown:
-        raise InputError(
-            f"unknown maneuver class {unknown[0]!r}; expected one of {', '.join(FORMS)}"
-        )
-    results = [
-        fit_form(problem, form, seed=seed, swarms=swarms, swarm=swarm, refine=refine)
-        for c in classes
-        for form in FORMS[c]
-    ]
-    results.sort(key=lambda r: r.bic)
-    duration = float(problem.data.time_s[-1] - problem.data.time_s[0])
-    best = results[0]
-    out = describe(best, max(duration, 1.0))
-    out["uncertainties"] = {
-        k: (v if math.isfinite(v) else None)
-        for k, v in curvature_uncertainties(problem, best).items()
-    }
-    per_class: dict[str, float] = {}
-    for r in results:
-        label = KIND_CLASS[r.form.kind]
-        per_class[label] = min(per_class.get(label, math.inf), r.bic)
-    out["bic"] = per_class
-    out["alternatives"] = [
-        {**describe(r, max(duration, 1.0)), "delta_bic": r.bic - best.bic}
-        for r in results[1:]
-        if r.bic - best.bic <= 2.0
-    ]
-    out["effects"] = [e.as_dict() for e in problem.effects]
-    out["elapsed_s"] = time.perf_counter() - t0
-    return out, best
-
-
 def summary_line(result: dict[str, Any]) -> str:
     """fit-curve's one-line summary of its report."""
     m = result["maneuver"]
@@ -752,7 +478,13 @@ def summary_line(result: dict[str, Any]) -> str:
 def best_model(problem: CurveProblem, result: FitResult) -> tuple[F64, F64]:
     """The best fit's expected counts g μ − ½ (DN, Eq. 27's floor) and their σ
     (DN), each (T,)."""
-    mu, var = _model_at(problem, result.form, result.x[:-1])
-    g = 10.0 ** float(result.x[-1])
-    v = g * g * (var[0] - 1.0 / 12.0) + 1.0 / 12.0
-    return np.asarray(g * mu[0] - FLOOR_OFFSET_DN), np.asarray(np.sqrt(v))
+    return CurveModel(problem, result.form).counts(result.x[:-1], float(result.x[-1]))
+
+
+def __getattr__(name: str) -> Any:
+    # Transitional (this refactor): fit_curve moved to rsolc.fit.search.
+    if name == "fit_curve":
+        from rsolc.fit.search import fit_curve
+
+        return fit_curve
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from typing import Any
@@ -64,188 +64,36 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc._version import __version__
-from rsolc.constants import (
-    ERA_RATE_PER_DAY,
-)
 from rsolc.errors import InputError
 from rsolc.geometry.catalog import FORMAT_VERSION, SAMPLE_FIELDS, VECTOR_FIELDS, PassCatalog
 from rsolc.geometry.frames import (
     astropy_times,
-    itrs_to_gcrs_matrices,
     rotate_z,
     site_location,
-    sun_gcrs,
     teme_to_itrs,
     topocentric_altaz,
     unit_rows,
-    ut1_jd,
+)
+from rsolc.geometry.pass_windows import (
+    Progress,
+    Segments,
+    Windows,
+    coarse_windows,
+    dark_windows,
+    era_offset,
+    longest_run,
+    segments,
+    sun_at,
 )
 from rsolc.geometry.propagation import Propagator
 from rsolc.geometry.shadow import illumination_fraction
-from rsolc.geometry.tle import DEFAULT_MAX_GAP_DAYS, Tle, check_coverage, nearest, select_object
+from rsolc.geometry.tle import DEFAULT_MAX_GAP_DAYS, Tle, check_coverage, select_object
 from rsolc.radiometry.profiles import Site
 
 F64 = NDArray[np.float64]
 I64 = NDArray[np.int64]
 
-#: Earth rotation angle rate: 2π · 1.00273781191135448 rad per UT1 day (IAU 2000).
-_FRAME_STEP_S = 600.0
-_MAX_WINDOW_S = 3600.0
-_DARK_MARGIN_DEG = 0.05
-_COARSE_CHUNK = 1 << 17
 _FINE_BATCH = 1 << 18
-
-Progress = Callable[[float], None]
-
-# --------------------------------------------------------------------------- pass finding
-
-
-@dataclass
-class _Windows:
-    """Candidate windows: fine-grid sample index ranges and their TLE."""
-
-    first: I64  # first fine-grid index (inclusive)
-    last: I64  # last fine-grid index (inclusive)
-    tle: I64
-
-
-def _coarse_windows(
-    prop: Propagator,
-    start: float,
-    end: float,
-    coarse_step: float,
-    step: float,
-    threshold_deg: float,
-    site_xyz: F64,
-    location: Any,
-    progress: Progress | None,
-    weight: float,
-) -> _Windows:
-    # The grid runs to the first sample at or after ``end``, so that every
-    # time in [start, end] is within half a step of a sample.
-    n = math.ceil((end - start) / coarse_step - 1e-9) + 1
-    flagged: list[I64] = []
-    antipode = -site_xyz / np.linalg.norm(site_xyz) * 7000.0
-    for a in range(0, n, _COARSE_CHUNK):
-        k = np.arange(a, min(a + _COARSE_CHUNK, n), dtype=np.int64)
-        t = np.asarray(start + k * coarse_step, dtype=np.float64)
-        r, ok = prop.teme_nearest(t)
-        r[~ok] = 0.0
-        time = astropy_times(t)
-        itrs = teme_to_itrs(r, time)
-        itrs[~ok] = antipode  # far below the horizon
-        alt, _ = topocentric_altaz(itrs - site_xyz, time, location)
-        flagged.append(k[(alt > threshold_deg) & ok])
-        if progress is not None:
-            progress(weight * min(a + _COARSE_CHUNK, n) / n)
-    hits = np.concatenate(flagged) if flagged else np.zeros(0, dtype=np.int64)
-    if hits.size == 0:
-        empty = np.zeros(0, dtype=np.int64)
-        return _Windows(empty, empty, empty)
-    # Windows: each flagged coarse sample ± one coarse step, overlaps merged.
-    breaks = np.flatnonzero(np.diff(hits) > 2) + 1
-    run_first = hits[np.concatenate([[0], breaks])]
-    run_last = hits[np.concatenate([breaks - 1, [hits.size - 1]])]
-    t_first = np.maximum(start + (run_first - 1) * coarse_step, start)
-    t_last = np.minimum(start + (run_last + 1) * coarse_step, end)
-    first = np.ceil((t_first - start) / step - 1e-9).astype(np.int64)
-    last = np.floor((t_last - start) / step + 1e-9).astype(np.int64)
-    # Split windows longer than _MAX_WINDOW_S (not LEO) so each has one TLE.
-    per = max(int(_MAX_WINDOW_S // step), 1)
-    f_out: list[int] = []
-    l_out: list[int] = []
-    for f, last_i in zip(first.tolist(), last.tolist(), strict=True):
-        for s in range(f, last_i + 1, per):
-            f_out.append(s)
-            l_out.append(min(s + per - 1, last_i))
-    f_arr = np.array(f_out, dtype=np.int64)
-    l_arr = np.array(l_out, dtype=np.int64)
-    mid = start + 0.5 * (f_arr + l_arr) * step
-    tle_idx, _ = nearest(prop.epochs, mid)
-    return _Windows(f_arr, l_arr, tle_idx.astype(np.int64))
-
-
-@dataclass
-class _Segments:
-    """Per-window frame grid: segments of at most _FRAME_STEP_S."""
-
-    window_first_seg: I64  # (W + 1,) segment offsets per window
-    t0: F64  # segment start time
-    t1: F64  # segment end time
-    matrix: F64  # (G, 3, 3) ITRS -> GCRS at the segment middle
-    mid_ut1: tuple[F64, F64]
-    sun0: F64  # Sun GCRS at t0
-    sun1: F64  # Sun GCRS at t1
-
-
-def _segments(windows: _Windows, start: float, step: float) -> _Segments:
-    t_first = start + windows.first * step
-    t_last = start + windows.last * step
-    length = t_last - t_first
-    n_seg = np.maximum(np.ceil(length / _FRAME_STEP_S - 1e-9), 1).astype(np.int64)
-    offsets = np.concatenate([[0], np.cumsum(n_seg)]).astype(np.int64)
-    w = np.repeat(np.arange(n_seg.size), n_seg)
-    j = np.arange(offsets[-1]) - offsets[w]
-    seg_len = length[w] / n_seg[w]
-    t0 = t_first[w] + j * seg_len
-    t1 = t0 + seg_len
-    mid_time = astropy_times(0.5 * (t0 + t1))
-    matrix = itrs_to_gcrs_matrices(mid_time) if t0.size else np.zeros((0, 3, 3))
-    ends = astropy_times(np.concatenate([t0, t1]))
-    sun = sun_gcrs(ends) if t0.size else np.zeros((0, 3))
-    return _Segments(
-        window_first_seg=offsets,
-        t0=t0,
-        t1=t1,
-        matrix=matrix,
-        mid_ut1=ut1_jd(mid_time),
-        sun0=sun[: t0.size],
-        sun1=sun[t0.size :],
-    )
-
-
-def _era_offset(time: Any, seg: I64, segs: _Segments) -> F64:
-    """Earth rotation angle of each time minus that of its segment's middle, rad."""
-    jd1, jd2 = ut1_jd(time)
-    days = (jd1 - segs.mid_ut1[0][seg]) + (jd2 - segs.mid_ut1[1][seg])
-    return np.asarray(ERA_RATE_PER_DAY * days)
-
-
-def _sun_at(t: F64, seg: I64, segs: _Segments) -> F64:
-    span = segs.t1[seg] - segs.t0[seg]
-    frac = np.where(span > 0, (t - segs.t0[seg]) / np.where(span > 0, span, 1.0), 0.5)
-    return np.asarray(segs.sun0[seg] + frac[:, None] * (segs.sun1[seg] - segs.sun0[seg]))
-
-
-def _dark_windows(
-    segs: _Segments, site_xyz: F64, location: Any, max_sun_alt: float
-) -> NDArray[np.bool_]:
-    """Windows where the site may be dark (Sun altitude at segment ends)."""
-    g = segs.t0.size
-    if g == 0:
-        return np.zeros(0, dtype=bool)
-    seg = np.concatenate([np.arange(g), np.arange(g)])
-    t = np.concatenate([segs.t0, segs.t1])
-    sun = np.concatenate([segs.sun0, segs.sun1])
-    time = astropy_times(t)
-    dtheta = _era_offset(time, seg, segs)
-    sun_itrs = rotate_z(np.einsum("kji,kj->ki", segs.matrix[seg], sun), -dtheta)
-    alt, _ = topocentric_altaz(sun_itrs - site_xyz, time, location)
-    seg_min = np.minimum(alt[:g], alt[g:])
-    off = segs.window_first_seg
-    win_min = np.minimum.reduceat(seg_min, off[:-1]) if off.size > 1 else np.zeros(0)
-    return np.asarray(win_min <= max_sun_alt + _DARK_MARGIN_DEG)
-
-
-def _longest_run(mask: NDArray[np.bool_]) -> tuple[int, int] | None:
-    """[start, stop) of the longest run of True (the first on a tie)."""
-    if not mask.any():
-        return None
-    padded = np.concatenate([[False], mask, [False]])
-    edges = np.flatnonzero(np.diff(padded.astype(np.int8)))
-    starts, stops = edges[::2], edges[1::2]
-    k = int(np.argmax(stops - starts))
-    return int(starts[k]), int(stops[k])
 
 
 @dataclass
@@ -308,8 +156,8 @@ class _FineSearch:
     """What the fine sampling of the candidate windows works from."""
 
     prop: Propagator
-    windows: _Windows
-    segs: _Segments
+    windows: Windows
+    segs: Segments
     settings: _Settings
     site_xyz: F64
     location: Any
@@ -358,7 +206,7 @@ class _BatchSamples:
 
 
 def _propagate_windows(
-    prop: Propagator, windows: _Windows, idx: I64, t: F64, bounds: I64
+    prop: Propagator, windows: Windows, idx: I64, t: F64, bounds: I64
 ) -> tuple[F64, NDArray[np.bool_]]:
     """TEME positions of the samples, each window from its own TLE (0 where SGP4 fails)."""
     r = np.empty((t.size, 3))
@@ -370,7 +218,7 @@ def _propagate_windows(
     return r, ok
 
 
-def _segment_of(segs: _Segments, idx: I64, w_of: I64, t: F64) -> I64:
+def _segment_of(segs: Segments, idx: I64, w_of: I64, t: F64) -> I64:
     """The frame segment of each sample (``w_of``: its window within ``idx``)."""
     seg_first = segs.window_first_seg[idx][w_of]
     seg_count = segs.window_first_seg[idx + 1][w_of] - seg_first
@@ -399,8 +247,8 @@ def _sample_batch(search: _FineSearch, idx: I64) -> _BatchSamples:
     topo = sat - site_xyz
     el, az = topocentric_altaz(topo, time, search.location)
     seg = _segment_of(segs, idx, w_of, t)
-    dtheta = _era_offset(time, seg, segs)
-    sun_g = _sun_at(t, seg, segs)
+    dtheta = era_offset(time, seg, segs)
+    sun_g = sun_at(t, seg, segs)
     sun_itrs = rotate_z(np.einsum("kji,kj->ki", segs.matrix[seg], sun_g), -dtheta)
     sun_alt, _ = topocentric_altaz(sun_itrs - site_xyz, time, search.location)
     illum = illumination_fraction(sat, sun_itrs)
@@ -434,7 +282,7 @@ def _kept_runs(
     for s0, s1 in zip(edges[::2], edges[1::2], strict=True):
         counts.above += 1
         lo, hi = a + int(s0), a + int(s1)
-        run = _longest_run(s.sun_alt[lo:hi] <= settings.max_sun)
+        run = longest_run(s.sun_alt[lo:hi] <= settings.max_sun)
         if run is None:
             continue
         counts.dark += 1
@@ -449,7 +297,7 @@ def _kept_runs(
 
 
 def _pass_fields(
-    s: _BatchSamples, lo: int, hi: int, segs: _Segments, site_xyz: F64
+    s: _BatchSamples, lo: int, hi: int, segs: Segments, site_xyz: F64
 ) -> dict[str, F64]:
     """The stored per-sample fields (:data:`SAMPLE_FIELDS`) of the pass [lo, hi)."""
     sl = slice(lo, hi)
@@ -543,7 +391,7 @@ def _search(
         location, site_xyz = site_location(site)
         omega = prop.max_angular_rate(site.height_m / 1000.0)
         threshold = settings.min_el - math.degrees(omega * settings.coarse / 2.0)
-        windows = _coarse_windows(
+        windows = coarse_windows(
             prop,
             settings.start,
             settings.end,
@@ -556,8 +404,8 @@ def _search(
             0.5,
         )
         counts.windows = int(windows.first.size)
-        segs = _segments(windows, settings.start, settings.step)
-        dark = _dark_windows(segs, site_xyz, location, settings.max_sun)
+        segs = segments(windows, settings.start, settings.step)
+        dark = dark_windows(segs, site_xyz, location, settings.max_sun)
         counts.dark_windows = int(dark.sum())
         if progress is not None:
             progress(0.55)

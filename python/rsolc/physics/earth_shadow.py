@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 from rsolc.constants import EARTH_RADIUS_KM, SUN_RADIUS_KM
 from rsolc.errors import InputError
 from rsolc.geometry.shadow import illumination_fraction
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -180,6 +180,18 @@ EARTH_SHADOW = register(
             "The atmosphere's share of the Earth's shadow: an opaque layer h_atm_km above "
             "R_E and exponential-atmosphere extinction of grazing sunlight above it."
         ),
-        signature="residuals at shadow entry/exit: the fade starts earlier and is softer",
+        signature=Signature(
+            "residuals at shadow entry/exit: the fade starts earlier and is softer",
+            (("shadow_distance_km", "mean"),),
+        ),
+        strengths=(
+            Strength(
+                "h_atm_km",
+                0.0,
+                30.0,
+                "cloud tops to the tropopause; lunar-eclipse umbra enlargement",
+            ),
+            Strength("grazing_scale", 0.5, 2.0, "aerosol loads of the grazing path"),
+        ),
     )
 )

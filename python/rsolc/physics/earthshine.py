@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rsolc.constants import EARTH_RADIUS_KM
 from rsolc.errors import InputError
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -283,7 +283,11 @@ EARTHSHINE = register(
             "seen from the satellite) onto the facets, through their BRDF; not dimmed by "
             "the Earth's shadow."
         ),
-        signature="a smooth excess where the direct signal is faint, strongest near the "
-        "terminator and in the umbra; grows with the satellite's view of lit Earth",
+        signature=Signature(
+            "a smooth excess where the direct signal is faint, strongest near the "
+            "terminator and in the umbra; grows with the satellite's view of lit Earth",
+            (("shadow_distance_km", "mean"), ("brightness", "mean")),
+        ),
+        strengths=(Strength("albedo", 0.2, 0.4, "Earth's Bond albedo 0.30 ± cloud cover"),),
     )
 )

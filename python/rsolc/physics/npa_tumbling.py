@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from rsolc.attitude.models import FixedAxisAttitude
 from rsolc.attitude.torque_free import TorqueFreeAttitude, principal_axes, shell_inertia
 from rsolc.errors import InputError
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -103,7 +103,14 @@ NPA_TUMBLING = register(
             "Tumbling curves rotate torque-free with the mesh's (shell) inertia tensor "
             "instead of about one fixed axis: non-principal-axis rotation, closed form."
         ),
-        signature="a second frequency and a slow beat in tumbling curves; residuals grow "
-        "along the curve as the fixed-axis model drifts out of phase",
+        signature=Signature(
+            "a second frequency and a slow beat in tumbling curves; residuals grow "
+            "along the curve as the fixed-axis model drifts out of phase",
+            (("time_s", "mean"), ("spin_phase_deg", "mean")),
+        ),
+        strengths=(
+            Strength("scale_y", 0.8, 1.25, "mass-model uncertainty of a CubeSat"),
+            Strength("scale_z", 0.8, 1.25, "mass-model uncertainty of a CubeSat"),
+        ),
     )
 )

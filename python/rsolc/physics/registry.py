@@ -31,6 +31,19 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from rsolc.errors import InputError
+from rsolc.parameters import Parameter
+
+__all__ = [
+    "COVARIATES",
+    "STAGES",
+    "STATISTICS",
+    "Effect",
+    "EffectSetting",
+    "Hook",
+    "Parameter",
+    "Signature",
+    "Strength",
+]
 
 #: The pipeline's stages, in the order they run (rsolc.pipeline).
 STAGES: tuple[str, ...] = ("geometry", "attitude", "reflectance", "radiometry", "noise")
@@ -38,41 +51,58 @@ STAGES: tuple[str, ...] = ("geometry", "attitude", "reflectance", "radiometry", 
 #: A stage hook: takes the stage's typed state and the context, returns the new state.
 Hook = Callable[[Any, Any], Any]
 
+#: Per-sample covariates the residuals of a fit are ranked against
+#: (rsolc.diagnosis computes each); an effect's signature names some of them.
+COVARIATES: tuple[str, ...] = (
+    "time_s",
+    "airmass",
+    "brightness",
+    "phase_angle_deg",
+    "model_slope",
+    "sun_altitude_deg",
+    "shadow_distance_km",
+    "spin_phase_deg",
+)
+#: What of the residuals a covariate relation is about: their mean (a shift of
+#: the light) or their variance (z², an excess of noise).
+STATISTICS: tuple[str, ...] = ("mean", "variance")
+
 
 @dataclass(frozen=True)
-class Parameter:
-    """One parameter of an effect.
+class Signature:
+    """How an effect shows in the residuals of a fit that leaves it out.
 
     Attributes
     ----------
-    name : str
-        Name with its unit where it could be doubted (``offset_s``, ``h_atm_km``).
-    default : float
-        Value when the setting does not give one.
-    lower, upper : float
-        Bounds (inclusive), also the box a fit searches.
-    unit : str
-        Unit for humans ("" for dimensionless).
-    free : bool
-        Whether a fit (fit-curve, diagnose) may free it.
-    doc : str
-        One line: what it is.
+    text : str
+        One line for humans.
+    covariates : tuple of (covariate, statistic)
+        The covariates (:data:`COVARIATES`) whose relation with the residuals'
+        mean or variance (:data:`STATISTICS`) points to the effect: diagnose
+        reports the most significant of them as the effect's evidence.
     """
 
-    name: str
-    default: float
-    lower: float
-    upper: float
-    unit: str = ""
-    free: bool = True
-    doc: str = ""
+    text: str
+    covariates: tuple[tuple[str, str], ...]
 
     def __post_init__(self) -> None:
-        if not (self.lower <= self.default <= self.upper):
-            raise ValueError(
-                f"parameter {self.name}: default {self.default} "
-                f"outside [{self.lower}, {self.upper}]"
-            )
+        for covariate, statistic in self.covariates:
+            if covariate not in COVARIATES or statistic not in STATISTICS:
+                raise ValueError(
+                    f"signature covariate ({covariate!r}, {statistic!r}): expected one of "
+                    f"{COVARIATES} with one of {STATISTICS}"
+                )
+
+
+@dataclass(frozen=True)
+class Strength:
+    """A realistic range of one parameter (what the diagnose bench draws, uniformly)
+    and where the range comes from."""
+
+    parameter: str
+    lower: float
+    upper: float
+    source: str
 
 
 @dataclass(frozen=True)
@@ -92,8 +122,13 @@ class Effect:
     parameters : tuple of Parameter
     doc : str
         What the effect models (one paragraph; docs/physics.md has the equation).
-    signature : str
-        How the effect shows in the residuals of a fit without it (for diagnose).
+    signature : Signature, optional
+        How the effect shows in the residuals of a fit without it: the
+        covariates diagnose reads as its evidence.
+    strengths : tuple of Strength, optional
+        Realistic ranges of its free parameters, with their sources (the
+        diagnose bench draws from them). ``()`` for an effect without free
+        parameters; ``None``: not declared (the registry's contract test fails).
     applies : callable, optional
         ``applies(model)`` raises an InputError when the effect cannot act on
         this satellite model (self_shadowing on an open mesh); checked before
@@ -105,7 +140,8 @@ class Effect:
     hook: Hook
     parameters: tuple[Parameter, ...] = ()
     doc: str = ""
-    signature: str = ""
+    signature: Signature | None = None
+    strengths: tuple[Strength, ...] | None = None
     applies: Callable[[Any], None] | None = None
 
     def __post_init__(self) -> None:
@@ -114,6 +150,23 @@ class Effect:
         names = [p.name for p in self.parameters]
         if len(set(names)) != len(names):
             raise ValueError(f"effect {self.name}: duplicate parameter names {names}")
+        for s in self.strengths or ():
+            p = self.parameter(s.parameter)
+            if not (p.lower <= s.lower <= s.upper <= p.upper):
+                raise ValueError(
+                    f"effect {self.name}: strength of {s.parameter} [{s.lower}, {s.upper}] "
+                    f"outside its bounds [{p.lower}, {p.upper}]"
+                )
+
+    @property
+    def evidence(self) -> tuple[tuple[str, str], ...]:
+        """The signature's (covariate, statistic) pairs (none when undeclared)."""
+        return self.signature.covariates if self.signature is not None else ()
+
+    @property
+    def strength_ranges(self) -> dict[str, tuple[float, float]]:
+        """The realistic ranges by parameter name (empty when undeclared)."""
+        return {s.parameter: (s.lower, s.upper) for s in self.strengths or ()}
 
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name`` (InputError listing the known ones)."""

@@ -33,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import erf
 
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -201,6 +201,13 @@ SATURATION = register(
             "image turn non-linear and saturate first; the transect is read out pixel by "
             "pixel (replaces Eq. 27's clamp on the whole streak)."
         ),
-        signature="flattened peaks: the brightest samples fall short, variance shrinks there",
+        signature=Signature(
+            "flattened peaks: the brightest samples fall short, variance shrinks there",
+            (("brightness", "mean"), ("brightness", "variance")),
+        ),
+        strengths=(
+            Strength("full_well_e", 5_000.0, 50_000.0, "CMOS/CCD pixel full wells"),
+            Strength("onset_fraction", 0.2, 0.5, "non-linearity onset of CMOS/CCD pixels"),
+        ),
     )
 )

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rsolc import _core
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 #: Scale height of the turbulence in Young's formula, m.
 SCINTILLATION_SCALE_HEIGHT_M = 8000.0
@@ -100,6 +100,10 @@ SCINTILLATION = register(
             "Multiplicative scintillation noise: variance mu^2 sigma_I^2 with Young's "
             "sigma_I^2 = 1e-5 C_Y^2 D^-4/3 t^-1 X^3 exp(-2h/8000 m)."
         ),
-        signature="excess variance proportional to mu^2, growing as airmass^3",
+        signature=Signature(
+            "excess variance proportional to mu^2, growing as airmass^3",
+            (("brightness", "variance"), ("airmass", "variance")),
+        ),
+        strengths=(Strength("c_y", 1.0, 2.5, "Osborn et al. 2015, measured C_Y at good sites"),),
     )
 )

@@ -25,7 +25,7 @@ from numpy.typing import NDArray
 
 from rsolc import _core
 from rsolc.errors import InputError
-from rsolc.physics.registry import Effect, register
+from rsolc.physics.registry import Effect, Signature, register
 
 #: Cells along each edge of a cube face: 6 · 41² = 10 086 directions.
 GRID_N = 41
@@ -136,7 +136,11 @@ SELF_SHADOWING = register(
             "non-convex mesh: precomputed Embree visibility masks over a cube-map grid of "
             "directions, looked up with bilinear weights."
         ),
-        signature="deficits where a part of the body passes between a facet and the Sun "
-        "or the observer: phase-dependent notches in glints",
+        signature=Signature(
+            "deficits where a part of the body passes between a facet and the Sun "
+            "or the observer: phase-dependent notches in glints",
+            (("phase_angle_deg", "mean"), ("spin_phase_deg", "mean")),
+        ),
+        strengths=(),  # no free parameter
     )
 )

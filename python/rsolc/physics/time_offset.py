@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.errors import InputError
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -96,6 +96,17 @@ TIME_OFFSET = register(
             "A constant clock offset: geometry and attitude evaluated at the true times "
             "t_tag - offset_s."
         ),
-        signature="residual ~ -offset_s dF/dt; visible at shadow entry/exit and glints",
+        signature=Signature(
+            "residual ~ -offset_s dF/dt; visible at shadow entry/exit and glints",
+            (("model_slope", "mean"),),
+        ),
+        strengths=(
+            Strength(
+                "offset_s",
+                -1.0,
+                1.0,
+                "NTP-synchronised PCs and shutter latencies: tens of ms to ~1 s",
+            ),
+        ),
     )
 )

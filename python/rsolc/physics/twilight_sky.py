@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rsolc.errors import InputError
-from rsolc.physics.registry import Effect, Parameter, register
+from rsolc.physics.registry import Effect, Parameter, Signature, Strength, register
 
 F64 = NDArray[np.float64]
 
@@ -107,6 +107,10 @@ TWILIGHT_SKY = register(
             "Sky background following the Sun's depression (Patat et al. 2006 V-band "
             "twilight fit added to the site's night sky), per sample."
         ),
-        signature="excess variance at faint levels, growing as the Sun's depression shrinks",
+        signature=Signature(
+            "excess variance at faint levels, growing as the Sun's depression shrinks",
+            (("sun_altitude_deg", "variance"), ("brightness", "variance")),
+        ),
+        strengths=(Strength("scale", 0.5, 2.0, "site and season spread about Patat et al. 2006"),),
     )
 )
