@@ -17,18 +17,18 @@ from rsolc.fit.curve import (
     FORMS,
     CurveData,
     CurveProblem,
-    _costs,
     axis_vector,
-    fit_form,
+    neg2_costs,
     neg2_log_likelihood,
     profiled_gain,
     rotation_matrix,
     rotvec_of,
 )
+from rsolc.fit.search import curvature_uncertainties, fit_form
 from rsolc.fit.swarm import SwarmSettings
 from rsolc.paths import data_path
+from rsolc.recordings import read_recording
 from rsolc.recordings.problem import problem_from_recording
-from rsolc.recordings.recording import read_recording
 
 from .test_cli import run
 
@@ -80,7 +80,7 @@ def test_the_likelihood_peaks_at_the_truth(sample: tuple[object, CurveProblem]) 
     worse[0][5] *= 1.05  # 5 % faster
     worse[1][4] += 0.1  # the axis 0.1 rad round
     worse[2][:3] += 0.1  # another start
-    costs = _costs(problem, form, np.array([u, *worse]), None)
+    costs = neg2_costs(problem, form, np.array([u, *worse]), None)
     assert np.all(costs[1:] > costs[0] + 25)
 
 
@@ -174,7 +174,7 @@ def test_fit_curve_command_writes_its_json(tmp_path: Path) -> None:
 def test_curvature_uncertainties_at_the_truth_are_finite_and_small(
     sample: tuple[object, CurveProblem],
 ) -> None:
-    from rsolc.fit.curve import FitResult, curvature_uncertainties
+    from rsolc.fit.curve import FitResult
 
     rec, problem = sample
     man, axis, r0 = _truth(rec)

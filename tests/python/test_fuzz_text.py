@@ -43,7 +43,7 @@ from rsolc.geometry.tle import read_tles
 from rsolc.ml.classifier import load_classifier
 from rsolc.ml.export import load_exported
 from rsolc.radiometry.profiles import load_site, load_telescope
-from rsolc.recordings.recording import Recording, read_recording
+from rsolc.recordings import Recording, read_recording
 from rsolc.reflectance.materials import load_material_table, read_material_json
 from rsolc.reflectance.measurements import BrdfMeasurements, read_measurements
 from rsolc.reflectance.satellite import load_satellite

@@ -14,12 +14,12 @@ import pytest
 from rsolc.errors import InputError
 from rsolc.ml.classifier import candidate_classifiers, load_classifier
 from rsolc.paths import data_path, model_path
+from rsolc.recordings import read_recording, read_tracks
 from rsolc.recordings.photometry import (
     MAG_ZERO_POINT,
     counts_to_magnitude,
     magnitude_to_counts,
 )
-from rsolc.recordings.recording import read_recording, read_tracks
 
 from .harness import run
 
@@ -28,7 +28,6 @@ MMT_HEADER = (
     "# satellite: 51722 STARLINK-3535 / US\n# catalogue: 1 NORAD\n#\n"
     "# Date Time StdMag Mag Filter Penumbra Distance Phase Channel Track\n"
 )
-
 
 
 def write(path: Path, text: str) -> Path:
@@ -184,7 +183,7 @@ def _counts_curve(duration_s: float, rate_hz: float = 10.0, seed: int = 0) -> An
 
 
 def _recording(t: Any, c: Any) -> Any:
-    from rsolc.recordings.recording import Recording
+    from rsolc.recordings import Recording
 
     return Recording(time_s=np.asarray(t), counts=np.asarray(c))
 

@@ -12,7 +12,7 @@ from rsolc.dataset.store import dataset_curve
 from rsolc.errors import InputError
 from rsolc.plots.curves import plot_curve
 from rsolc.plots.dataset import plot_dataset
-from rsolc.recordings.recording import read_recording, write_recording
+from rsolc.recordings import read_recording, write_recording
 
 from .test_recording import curve_meta, curve_series, write_fake_dataset
 from .test_simulate import Engine, engine, job  # noqa: F401 - session fixtures

@@ -1,5 +1,5 @@
 """Light-curve recordings: the ECSV round trip, plain CSV input, its errors,
-and curves taken from a dataset (rsolc.recordings.recording)."""
+and curves taken from a dataset (rsolc.recordings)."""
 
 from __future__ import annotations
 
@@ -14,14 +14,9 @@ import pytest
 
 from rsolc.dataset.store import dataset_curve, load_curve
 from rsolc.errors import InputError
-from rsolc.recordings.recording import (
-    Recording,
-    as_recording,
-    column_unit,
-    parse_utc,
-    read_recording,
-    write_recording,
-)
+from rsolc.recordings import Recording, as_recording, read_recording, write_recording
+from rsolc.recordings.layout import column_unit
+from rsolc.recordings.utc import parse_utc
 
 T0 = datetime(2024, 3, 1, 12, 0, 0, tzinfo=timezone.utc).timestamp()
 MATERIALS = ("aluminum", "solar_panel", "white_paint")

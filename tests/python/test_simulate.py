@@ -37,7 +37,7 @@ from rsolc.errors import InputError
 from rsolc.geometry.catalog import PassCatalog
 from rsolc.geometry.tle import read_tles, tle_checksum
 from rsolc.radiometry.profiles import Site, Telescope, load_site, load_telescope
-from rsolc.recordings.recording import read_recording
+from rsolc.recordings import read_recording
 from rsolc.reflectance.materials import load_material_table
 from rsolc.reflectance.satellite import SatelliteModel, load_satellite
 from rsolc.rng import generator

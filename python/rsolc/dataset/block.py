@@ -25,6 +25,7 @@ from rsolc.dataset.draws import (
     usable_passes,
 )
 from rsolc.geometry.frames import unit_rows
+from rsolc.geometry.track import pass_geometry as pass_geometry  # re-exported (bench)
 from rsolc.pipeline import Geometry, LightCurves, geometry_row, simulate_curves, stack_curves
 from rsolc.radiometry.profiles import Site, Telescope
 from rsolc.reflectance.satellite import SatelliteModel
@@ -48,26 +49,6 @@ def _window(arrays: dict[str, Any], t0: float, times: F64) -> dict[str, F64]:
         out[key] = np.interp(at, t, np.asarray(arrays[key], dtype=np.float64))
     out["t_unix"] = at
     return out
-
-
-def pass_geometry(
-    times_s: F64, sun: F64, observer: F64, position_km: F64, geo: dict[str, F64]
-) -> Geometry:
-    """The pipeline's Geometry from catalogue-style fields of C curves: unit vectors
-    (C, T, 3), the geocentric position in km (C, T, 3) and the series of
-    GEOMETRY_SERIES plus ``sun_distance_km`` (C, T) each."""
-    return Geometry(
-        times_s=times_s,
-        sun=sun,
-        observer=observer,
-        range_m=geo["range_km"] * 1e3,
-        zenith_rad=np.radians(90.0 - geo["elevation_deg"]),
-        angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
-        illumination=np.clip(geo["illumination"], 0.0, 1.0),
-        sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
-        position_m=position_km * 1e3,
-        sun_distance_m=geo["sun_distance_km"] * 1e3,
-    )
 
 
 def count_magnitude_peaks(magnitude: F64, prominence_mag: float = 0.5) -> int:

@@ -59,7 +59,7 @@ class JobInputs:
 def _iso_to_unix(text: str | None, option: str) -> float | None:
     if text is None:
         return None
-    from rsolc.recordings.recording import parse_utc
+    from rsolc.recordings.utc import parse_utc
 
     try:
         return parse_utc(text).timestamp()

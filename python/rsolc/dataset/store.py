@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,14 +27,10 @@ from rsolc.dataset.draws import SimulationConfig
 from rsolc.errors import InputError
 from rsolc.hdf5 import SIGNATURE, is_hdf5, open_hdf5
 from rsolc.physics.registry import EffectSetting, effects_from_json, effects_to_json
-from rsolc.recordings.recording import (
-    Recording,
-    _json_attr,
-    _plain,
-    _text,
-    column_unit,
-    read_recording,
-)
+from rsolc.recordings.attitude import attitude_metadata
+from rsolc.recordings.layout import column_unit, plain_value
+from rsolc.recordings.model import Recording
+from rsolc.recordings.read import read_recording
 from rsolc.vocabulary import CLASS_NAMES, SERIES
 
 _SERIES_ORDER = SERIES
@@ -188,17 +184,20 @@ def _curve_series(data: Mapping[str, Any], index: int) -> dict[str, NDArray[np.f
     return {k: np.asarray(data[f"series/{k}"][index], dtype=np.float64) for k in order}
 
 
-def _curve_maneuver(get: Callable[[str], Any], config: Any) -> dict[str, Any]:
-    """A curve's maneuver meta (kind and parameters as stored; the duration from
-    the config); empty if the dataset stores none of them."""
-    maneuver: dict[str, Any] = {}
-    for key in ("kind", "omega0_deg_s", "half_life_s", "period_s", "alpha_deg_s2"):
-        value = get(key)
-        if value is not None:
-            maneuver[key] = value
-    if maneuver and isinstance(config, dict) and "duration_s" in config:
-        maneuver["duration_s"] = config["duration_s"]
-    return maneuver
+def _text(value: Any) -> str:
+    """An attribute as text (bytes decoded as UTF-8)."""
+    return value.decode("utf-8") if isinstance(value, bytes) else str(value)
+
+
+def _json_attr(attrs: Mapping[str, Any], key: str) -> Any:
+    """The JSON an attribute holds, or None where it is absent or not JSON."""
+    raw = attrs.get(key)
+    if raw is None:
+        return None
+    try:
+        return json.loads(_text(raw))
+    except json.JSONDecodeError:
+        return None
 
 
 def dataset_curve(data: Mapping[str, Any], index: int) -> Recording:
@@ -245,19 +244,15 @@ def dataset_curve(data: Mapping[str, Any], index: int) -> Recording:
 
     def get(name: str) -> Any:
         key = f"meta/{name}"
-        return None if key not in data else _plain(np.asarray(data[key])[index], f"[{name!r}]")
+        return None if key not in data else plain_value(np.asarray(data[key])[index], f"[{name!r}]")
 
     meta: dict[str, Any] = {}
     if "labels" in data:
         label = int(np.asarray(data["labels"])[index])
         meta["class"] = class_names[label] if 0 <= label < len(class_names) else str(label)
     config = _json_attr(attrs, "config")
-    maneuver = _curve_maneuver(get, config)
-    if maneuver:
-        meta["maneuver"] = maneuver
+    meta.update(attitude_metadata(get, config))
     for key in (
-        "axis",
-        "initial_orientation",
         "pass_id",
         "window_offset_s",
         "t0_unix",

@@ -6,7 +6,8 @@ The same frames as the pass search (rsolc.geometry.pass_search): SGP4 in TEME,
 astropy's TEME → ITRS, the site's AltAz without refraction, astropy's ITRS →
 GCRS and ``get_sun``, the conical Earth shadow — but every transform at every
 sample rather than interpolated between frame segments, and without the
-search's thresholds (a track may dip below them).
+search's thresholds (a track may dip below them). :func:`pass_geometry` makes
+the pipeline's Geometry of such fields.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rsolc.errors import InputError
 from rsolc.geometry.tle import Tle
+from rsolc.pipeline import Geometry
 from rsolc.radiometry.profiles import Site
 
 F64 = NDArray[np.float64]
@@ -95,3 +97,23 @@ def track_fields(tles: Sequence[Tle], site: Site, t_unix: ArrayLike) -> dict[str
         "position_km": sat_g,
         "sun_distance_km": np.linalg.norm(to_sun, axis=1),
     }
+
+
+def pass_geometry(
+    times_s: F64, sun: F64, observer: F64, position_km: F64, geo: dict[str, F64]
+) -> Geometry:
+    """The pipeline's Geometry from catalogue-style fields of C curves: unit vectors
+    (C, T, 3), the geocentric position in km (C, T, 3) and the series of
+    GEOMETRY_SERIES plus ``sun_distance_km`` (C, T) each."""
+    return Geometry(
+        times_s=times_s,
+        sun=sun,
+        observer=observer,
+        range_m=geo["range_km"] * 1e3,
+        zenith_rad=np.radians(90.0 - geo["elevation_deg"]),
+        angular_rate_rad_s=np.radians(geo["angular_rate_deg_s"]),
+        illumination=np.clip(geo["illumination"], 0.0, 1.0),
+        sun_altitude_rad=np.radians(geo["sun_altitude_deg"]),
+        position_m=position_km * 1e3,
+        sun_distance_m=geo["sun_distance_km"] * 1e3,
+    )

@@ -27,7 +27,7 @@ from rsolc.ml.preprocess import MIN_WINDOW_S, Preprocessing, prepare, resample
 from rsolc.reading import load_json
 
 if TYPE_CHECKING:
-    from rsolc.recordings.recording import Recording
+    from rsolc.recordings.model import Recording
 
 F64 = NDArray[np.float64]
 

@@ -12,7 +12,7 @@ from rsolc.fileio import check_plot_suffix
 from rsolc.plots.common import _pyplot, save_figure
 
 if TYPE_CHECKING:
-    from rsolc.recordings.recording import Recording
+    from rsolc.recordings.model import Recording
 
 # --------------------------------------------------------------------------- light curves
 
@@ -97,7 +97,7 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
     inverted axis (brighter up) as a red dashed line. A curve without those
     series (a plain CSV) gets the upper panel only.
     """
-    from rsolc.recordings.recording import as_recording
+    from rsolc.recordings.model import as_recording
 
     check_plot_suffix(path)
     rec = as_recording(curve)

@@ -15,10 +15,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from rsolc.attitude.maneuvers import Maneuver
 from rsolc.errors import InputError
 from rsolc.fit.curve import CurveData, CurveProblem, FitResult, best_model
 from rsolc.physics.registry import EffectSetting
+from rsolc.recordings.attitude import ATTITUDE_KEYS, recording_attitude
 
 F64 = NDArray[np.float64]
 
@@ -85,7 +85,7 @@ def problem_from_recording(
     threads: int = 0,
     warn: Any = None,
 ) -> CurveProblem:
-    """The fit problem of a recording (rsolc.recordings.recording.Recording): its
+    """The fit problem of a recording (rsolc.recordings.Recording): its
     geometry from the TLE and site (the metadata's, or those given, which win)
     at its own UTC sample times, its satellite and telescope.
 
@@ -97,8 +97,7 @@ def problem_from_recording(
     """
     import tempfile
 
-    from rsolc.dataset.block import pass_geometry
-    from rsolc.geometry.track import track_fields
+    from rsolc.geometry.track import pass_geometry, track_fields
     from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_MESH, DEFAULT_TELESCOPE, data_path
     from rsolc.radiometry.profiles import load_site, load_telescope
     from rsolc.reflectance.materials import load_material_table
@@ -158,35 +157,6 @@ def problem_from_recording(
     return CurveProblem(model, tel, site_profile, geometry, data, tuple(effects), threads)
 
 
-def recording_attitude(meta: Any) -> tuple[Maneuver, F64, F64]:
-    """The maneuver, axis and initial orientation a recording's metadata carries
-    (``maneuver``, ``axis``, ``initial_orientation``, as rsolc writes them)."""
-    meta = meta if isinstance(meta, dict) else {}
-    missing = [k for k in ("maneuver", "axis", "initial_orientation") if k not in meta]
-    if missing:
-        raise InputError(
-            f"--attitude metadata: the recording's metadata has no {', '.join(missing)}; "
-            "use --attitude fit"
-        )
-    m = meta["maneuver"]
-    if not isinstance(m, dict) or not isinstance(m.get("kind"), str):
-        raise InputError("--attitude metadata: the metadata's maneuver has no kind")
-    fields = ("omega0_deg_s", "half_life_s", "period_s", "alpha_deg_s2", "duration_s")
-    try:
-        maneuver = Maneuver(m["kind"], **{k: float(m[k]) for k in fields if k in m})
-        axis = np.asarray(meta["axis"], dtype=np.float64).reshape(3)
-        initial = np.asarray(meta["initial_orientation"], dtype=np.float64).reshape(3, 3)
-    except (TypeError, ValueError) as exc:
-        raise InputError(
-            f"--attitude metadata: the metadata's attitude is not usable: {exc}"
-        ) from None
-    if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0):
-        raise InputError(f"--attitude metadata: axis {axis.tolist()} is not a direction")
-    if not np.allclose(initial @ initial.T, np.eye(3), atol=1e-6):
-        raise InputError("--attitude metadata: initial_orientation is not a rotation matrix")
-    return maneuver, axis, initial
-
-
 def fitted_recording(
     problem: CurveProblem, result: FitResult, source_meta: dict[str, Any], report: dict[str, Any]
 ) -> tuple[dict[str, F64], dict[str, Any]]:
@@ -206,11 +176,12 @@ def fitted_recording(
     meta.update(
         {
             "class": report["class"],
-            "maneuver": report["maneuver"],
-            "axis": report["axis"],
-            "initial_orientation": report["initial_orientation"],
+            **{k: report[k] for k in ATTITUDE_KEYS},
             "effects": report["effects"],
             "fit": {k: v for k, v in report.items() if k not in ("alternatives",)},
         }
     )
     return series, meta
+
+
+__all__ = ["TLE_WARN_DAYS", "fitted_recording", "problem_from_recording", "recording_attitude"]
