@@ -16,45 +16,41 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rsolc import reference
-from rsolc.fit.brdf import (
-    DEFAULT_BOUNDS,
-    FitSettings,
-    _from_search,
-    _to_search,
-    fit_beard_maxwell,
-    rmse,
-)
+from rsolc.fit.brdf import DEFAULT_BOUNDS, FitSettings, fit_beard_maxwell, rmse
+from rsolc.fit.refine import from_search, to_search
+from rsolc.fit.swarm import import_pyswarms
 from rsolc.paths import data_path
-from rsolc.reflectance.measurements import read_measurements
+from rsolc.reflectance.measurements import BrdfMeasurements, read_measurements
 from rsolc.rng import seeded_global_numpy
+from timing import machine
 
 
-def baseline(meas, settings: FitSettings, seed: int) -> tuple[NDArray[np.float64], float, int]:  # type: ignore[no-untyped-def]
-    os.environ.setdefault(
-        "LOG_CFG", str(Path(reference.__file__).with_name("pyswarms_logging.yaml"))
-    )
-    import pyswarms
+def baseline(
+    meas: BrdfMeasurements, settings: FitSettings, seed: int
+) -> tuple[NDArray[np.float64], float, int]:
+    """PySwarms over the NumPy objective (rsolc.reference) then scipy's Powell, in
+    the fit's search space and box: (parameters, seconds, Powell's evaluations)."""
     from scipy.optimize import minimize
 
+    pyswarms: Any = import_pyswarms()
     bounds = settings.bounds
     sun, obs = meas.directions()
     log_space = settings.space == "log"
-    lo = _to_search(np.array(bounds.lower), bounds)
-    hi = _to_search(np.array(bounds.upper), bounds)
+    lo = to_search(np.array(bounds.lower), bounds.log_scale)
+    hi = to_search(np.array(bounds.upper), bounds.log_scale)
 
     def swarm_cost(u: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.asarray(
             reference.brdf_residual(
-                _from_search(u, bounds), sun, obs, meas.brdf, meas.weight, log_space
+                from_search(u, bounds.log_scale), sun, obs, meas.brdf, meas.weight, log_space
             )
         )
 
@@ -79,7 +75,7 @@ def baseline(meas, settings: FitSettings, seed: int) -> tuple[NDArray[np.float64
         options={"xtol": 1e-10, "ftol": 1e-14, "maxfev": settings.max_evaluations},
     )
     elapsed = time.perf_counter() - t0
-    return _from_search(res.x, bounds), elapsed, int(res.nfev)
+    return from_search(res.x, bounds.log_scale), elapsed, int(res.nfev)
 
 
 def main() -> None:
@@ -94,11 +90,9 @@ def main() -> None:
     meas = read_measurements(args.measurements, drop_bad=True)
     settings = FitSettings(space=args.space, bounds=DEFAULT_BOUNDS)
     # Imports (PySwarms, SciPy: ~0.3 s) happen before either side is timed.
-    os.environ.setdefault(
-        "LOG_CFG", str(Path(reference.__file__).with_name("pyswarms_logging.yaml"))
-    )
-    import pyswarms  # noqa: F401
     import scipy.optimize  # noqa: F401
+
+    import_pyswarms()
 
     t0 = time.perf_counter()
     fit = fit_beard_maxwell(meas, settings, seed=args.seed)
@@ -119,7 +113,7 @@ def main() -> None:
         "baseline_rmse_" + args.space: rmse(base_params, meas, args.space),
         "engine_refine_evaluations": fit.evaluations,
         "baseline_powell_evaluations": nfev,
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}",
+        "machine": machine(),
     }
     if args.json:
         print(json.dumps(out, indent=2))

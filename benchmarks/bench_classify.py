@@ -13,6 +13,7 @@ Usage: .venv/bin/python benchmarks/bench_classify.py [--curves 1000] [--threads 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import subprocess
 import sys
@@ -48,7 +49,7 @@ def main() -> None:
         if clf.time_symmetric:
             variants.append(("one pass", clf.forward))
         for label, fn in variants:
-            t = best_time(lambda fn=fn, x=x: fn(x, threads=args.threads), args.repeat)
+            t = best_time(functools.partial(fn, x, threads=args.threads), args.repeat)
             rows.append({"model": name, "variant": label, "curves_per_s": args.curves / t})
 
     sample = data_path("samples", "sample_3.ecsv")

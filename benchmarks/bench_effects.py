@@ -58,7 +58,7 @@ def main() -> None:
 
     out: dict[str, Any] = {"machine": machine(), "curves": args.curves, "none_s": run(base)}
     for name, effect in known_effects().items():
-        setting = effect.setting(**SETTINGS.get(name, {}))
+        setting = effect.setting(None, **SETTINGS.get(name, {}))
         t = run(dataclasses.replace(base, effects=(setting,)))
         out[name] = {"setting": str(setting), "s": t, "ratio": t / out["none_s"]}
     if args.json:

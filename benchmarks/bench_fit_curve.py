@@ -21,6 +21,7 @@ import argparse
 import json
 import math
 import time
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,10 @@ from rsolc.dataset.block import _window, pass_geometry, simulate_block
 from rsolc.dataset.draws import SimulationConfig, draw_curve, usable_passes
 from rsolc.dataset.jobs import _load, prepare_job
 from rsolc.fit import curve as fc
+from rsolc.fit import search
+from rsolc.fit.refine import RefineSettings, praxis
 from rsolc.fit.swarm import SwarmSettings
+from rsolc.noise.counts import unit_gain_counts
 from timing import machine
 
 
@@ -57,7 +61,7 @@ def _plain(obj: object) -> dict[str, float]:
 
 def numpy_neg2(problem: fc.CurveProblem, form: fc.Form, u: np.ndarray, gain: float) -> float:
     """−2 ln L of one search vector through the NumPy reference (no engine call)."""
-    r0, axis, values = fc._unpack(form, u)
+    r0, axis, values = fc.unpack(form, u)
     man = form.maneuver(values, 119.9)
     g = problem.geometry
     _, angle = reference.angular_rate_and_angle(
@@ -85,8 +89,7 @@ def numpy_neg2(problem: fc.CurveProblem, form: fc.Form, u: np.ndarray, gain: flo
         _plain(problem.telescope.to_core()),
         _plain(problem.site.atmosphere()),
     )
-    k = problem.dn_per_electron
-    mu, var = sig["mean"][None] * k, sig["variance"][None] * k * k + 1 / 12
+    mu, var = unit_gain_counts(sig["mean"][None], sig["variance"][None], problem.telescope)
     neg2, _ = fc.neg2_log_likelihood(
         problem.data.counts[None], mu, var, np.array([gain]), problem.full_scale_dn
     )
@@ -96,45 +99,50 @@ def numpy_neg2(problem: fc.CurveProblem, form: fc.Form, u: np.ndarray, gain: flo
 def main() -> None:
     from scipy.optimize import minimize
 
-    from rsolc import _core
-
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--particles", type=int, default=40)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     problem = problem_of(0)
     form = fc.FORMS["tumbling"][0]
-    coarse = problem.subsampled(problem.data.time_s.size // fc.COARSE_SAMPLES)
-    plo, phi = fc._phase_box(form)
+    coarse = problem.subsampled(problem.data.time_s.size // search.COARSE_SAMPLES)
+    plo, phi = search._phase_box(form)
     rng = np.random.default_rng(0)
     swarm = rng.uniform(plo, phi, size=(args.particles, plo.size))
     # 1. one swarm iteration
     t0 = time.perf_counter()
-    fc._phase_costs(coarse, form, swarm)
+    search._phase_costs(coarse, form, swarm)
     engine_iter = time.perf_counter() - t0
     t0 = time.perf_counter()
     for u in swarm:
-        for phase in range(fc.N_PHASES):
-            numpy_neg2(coarse, form, fc._from_phase_space(form, u, phase), 1.0)
+        for phase in range(search.N_PHASES):
+            numpy_neg2(coarse, form, search._from_phase_space(form, u, phase), 1.0)
     numpy_iter = time.perf_counter() - t0
     # 2. refinement from a short search's best
-    start = fc.fit_form(
+    start = search.fit_form(
         problem,
         form,
         seed=1,
         swarms=1,
         swarm=SwarmSettings(particles=20, iterations=10),
-        refine=fc.RefineSettings(enabled=False),
+        refine=RefineSettings(enabled=False),
     ).x
-    lo, hi = fc._box(form)
+    lo, hi = fc.search_box(form)
     lo_g = np.concatenate([lo, [-math.log10(fc.GAIN_SPAN)]])
     hi_g = np.concatenate([hi, [math.log10(fc.GAIN_SPAN)]])
 
     def engine_one(x: np.ndarray) -> float:
-        return float(fc._costs(problem, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])
+        return float(fc.neg2_costs(problem, form, x[None, :-1], np.array([10.0 ** x[-1]]))[0])
 
     t0 = time.perf_counter()
-    r = _core.refine_praxis(engine_one, start, lo_g, hi_g, 1e-8, 1e-12, 3000, 1)
+    r = praxis(
+        engine_one,
+        start,
+        lo_g,
+        hi_g,
+        RefineSettings(max_evaluations=3000, xtol_rel=1e-8, ftol_rel=1e-12),
+        seed=1,
+    )
     praxis_s = time.perf_counter() - t0
 
     def numpy_one(x: np.ndarray) -> float:
@@ -154,10 +162,10 @@ def main() -> None:
         options={"xtol": 1e-8, "ftol": 1e-12, "maxfev": 3000},
     )
     powell_s = time.perf_counter() - t0
-    out = {
+    out: dict[str, Any] = {
         "machine": machine(),
         "swarm_iteration": {
-            "attitudes": args.particles * fc.N_PHASES,
+            "attitudes": args.particles * search.N_PHASES,
             "samples": int(coarse.data.time_s.size),
             "rsolc_s": engine_iter,
             "numpy_s": numpy_iter,
@@ -165,14 +173,14 @@ def main() -> None:
         },
         "refinement": {
             "rsolc_praxis_s": praxis_s,
-            "rsolc_evaluations": int(r["evaluations"]),
-            "rsolc_neg2_log_l": float(r["value"]),
+            "rsolc_evaluations": r.evaluations,
+            "rsolc_neg2_log_l": r.value,
             "numpy_powell_s": powell_s,
             "numpy_evaluations": int(p.nfev),
             "numpy_neg2_log_l": float(p.fun),
             "ratio": powell_s / praxis_s,
             "per_evaluation_ratio": (powell_s / max(int(p.nfev), 1))
-            / (praxis_s / max(int(r["evaluations"]), 1)),
+            / (praxis_s / max(r.evaluations, 1)),
         },
     }
     if args.json:

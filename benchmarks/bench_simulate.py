@@ -60,11 +60,22 @@ def reference_core() -> types.SimpleNamespace:
     def rotate_to_mesh_frame(axis, initial, angle, vectors):  # type: ignore[no-untyped-def]
         return reference.rotate_to_mesh_frame(axis, initial, angle, vectors)
 
+    def rotate_pairs_to_mesh_frame(axes, initials, angles, a, b, threads=0):  # type: ignore[no-untyped-def]
+        pairs = [
+            tuple(
+                reference.rotate_to_mesh_frame(axes[c], initials[c], angles[c], v[c])
+                for v in (a, b)
+            )
+            for c in range(len(axes))
+        ]
+        return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
+
     return types.SimpleNamespace(
         reflected_intensity=reflected_intensity,
         expected_signal=expected_signal,
         digital_counts=digital_counts,
         rotate_to_mesh_frame=rotate_to_mesh_frame,
+        rotate_pairs_to_mesh_frame=rotate_pairs_to_mesh_frame,
         apparent_magnitude=reference.apparent_magnitude,
     )
 
@@ -140,14 +151,14 @@ def _same_block_both_ways(
     # The engine is reached through the pipeline's stages: the kernel
     # (reflectance), the signal chain (pipeline), the noise and the attitude.
     modules = (pipeline, satellite, counts, attitude_models)
-    saved = [m._core for m in modules]
+    saved = [vars(m)["_core"] for m in modules]
     for m in modules:
-        m._core = reference_core()  # type: ignore[assignment]
+        vars(m)["_core"] = reference_core()
     try:
         ref_block, t_ref = block(k)
     finally:
         for m, core in zip(modules, saved, strict=True):
-            m._core = core
+            vars(m)["_core"] = core
     out["reference_curves"] = k
     out["reference_s"] = t_ref
     out["engine_block_s"] = t_engine_block

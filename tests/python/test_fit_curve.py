@@ -30,7 +30,7 @@ from rsolc.paths import data_path
 from rsolc.recordings import read_recording
 from rsolc.recordings.problem import problem_from_recording
 
-from .test_cli import run
+from .harness import run
 
 SAMPLE = "samples/sample_3.ecsv"  # tumbling, peak SNR 16
 
@@ -309,3 +309,26 @@ def test_chi2_has_mean_one_per_sample_at_the_truth_however_many_are_clamped() ->
     assert 0.2 < np.mean(c == 0) < 0.5 and np.mean(c == 350) > 0.01
     _, chi2 = neg2_log_likelihood(c, mu, var, np.array([1.0]), full_scale=350.0)
     assert abs(float(chi2[0]) / n - 1.0) < 0.02
+
+
+def test_the_full_scale_is_the_one_the_pipeline_digitised_with(
+    sample: tuple[object, CurveProblem],
+) -> None:
+    """Without an effect the ADC's 2^b − 1; with saturation (the transect read out
+    pixel by pixel) the widened range the pipeline clamps at, from the same call
+    that gives the expectation."""
+    from dataclasses import replace
+
+    from rsolc.noise.counts import full_scale_dn, readout_telescope
+    from rsolc.physics import parse_effects
+
+    rec, problem = sample
+    man, axis, r0 = _truth(rec)
+    assert problem.full_scale_dn == 2**problem.telescope.adc_bits - 1
+    saturated = replace(problem, effects=parse_effects("saturation"))
+    e = saturated.expected_counts([man], axis[None], r0[None])
+    signal = saturated._signal([man], axis[None], r0[None])
+    widened = full_scale_dn(readout_telescope(problem.telescope, signal.readout_pixels))
+    assert signal.readout_pixels is not None and float(signal.readout_pixels.max()) > 1.0
+    assert e.full_scale_dn == widened > problem.full_scale_dn
+    assert saturated.full_scale_dn == widened

@@ -5,7 +5,8 @@ noise on, the dataset's ranges, 120 s at 10 Hz) is simulated exactly as
 ``rsolc simulate`` draws it, fitted blind (its attitude is never shown to the
 fit) and scored against its truth: ω0's relative error (and whether it sits at
 a period alias, ω0 × 2^±k or × 3^±1), the class ``auto`` picks, χ²/dof and the
-time per fit.
+time per fit. The rows run through the one dispatcher (rsolc.bench.dispatch:
+here, in local workers or on dask).
 """
 
 from __future__ import annotations
@@ -13,18 +14,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
 
+from rsolc.bench.dispatch import run_rows
 from rsolc.fit.defaults import CURVE_ITERATIONS, CURVE_PARTICLES, CURVE_SWARMS
 from rsolc.vocabulary import CLASS_NAMES
 
 #: Ratios counted as a period alias of the true rate.
 ALIASES = (0.25, 1 / 3, 0.5, 2.0, 3.0, 4.0)
 
-_STATE: dict[Any, Any] = {}
+_STATE: dict[str, Any] = {}
 
 
 def _init(
@@ -63,7 +64,8 @@ def _one(index: int) -> dict[str, Any]:
     """Simulate curve ``index``, fit it blind, score it."""
     from rsolc.dataset.block import simulate_block
     from rsolc.dataset.draws import draw_curve
-    from rsolc.fit.curve import CurveData, CurveProblem, fit_curve
+    from rsolc.fit.curve import CurveData, CurveProblem
+    from rsolc.fit.search import fit_curve
     from rsolc.fit.swarm import SwarmSettings
 
     st = _STATE["state"]
@@ -126,87 +128,6 @@ def _cnn_class(block: dict[str, Any]) -> str:
     }
     p = clf.probabilities(prepare(np.asarray(block["counts"], dtype=np.float64), pre, series))
     return clf.class_names[int(np.argmax(p[0]))]
-
-
-#: The benches that run here or on dask workers: task name -> (module, init, one).
-TASKS: dict[str, tuple[str, str, str]] = {
-    "fit-curve": ("rsolc.bench.fit_curve", "_init", "_one"),
-    "diagnose": ("rsolc.bench.diagnose", "init", "one"),
-}
-
-
-def _task(task: str) -> tuple[Callable[..., None], Callable[[int], dict[str, Any]]]:
-    import importlib
-
-    module, init, one = TASKS[task]
-    mod = importlib.import_module(module)
-    return getattr(mod, init), getattr(mod, one)
-
-
-def _remote(index: int, args: tuple[Any, ...], task: str = "fit-curve") -> dict[str, Any]:
-    """One curve on a dask worker: the task's state set up once per process."""
-    init, one = _task(task)
-    if _STATE.get(("args", task)) != args:
-        init(*args)
-        _STATE[("args", task)] = args
-    return one(index)
-
-
-def _on_dask(
-    address: str,
-    args: tuple[Any, ...],
-    n: int,
-    on_result: Callable[[dict[str, Any]], None] | None,
-    task: str = "fit-curve",
-) -> list[dict[str, Any]]:
-    """Rows of curves 0 … n−1 run on a dask scheduler, in index order."""
-    from distributed import Client, as_completed
-
-    from rsolc.errors import InputError
-
-    try:
-        client = Client(address, timeout="10s")  # type: ignore[no-untyped-call]
-    except (OSError, TimeoutError) as exc:
-        raise InputError(f"cannot reach the dask scheduler at {address}: {exc}") from None
-    done: dict[int, dict[str, Any]] = {}
-    with client:
-        futures = [client.submit(_remote, i, args, task, pure=False) for i in range(n)]
-        for fut in as_completed(futures):  # type: ignore[no-untyped-call]
-            row = fut.result()
-            done[row["index"]] = row
-            if on_result:
-                on_result(row)
-    return [done[i] for i in range(n)]
-
-
-def run_rows(
-    task: str,
-    args: tuple[Any, ...],
-    n: int,
-    *,
-    workers: int = 1,
-    scheduler: str | None = None,
-    on_result: Callable[[dict[str, Any]], None] | None = None,
-) -> list[dict[str, Any]]:
-    """Rows of curves 0 … n−1 of a bench task (:data:`TASKS`): here, in
-    ``workers`` local processes, or on the dask.distributed ``scheduler``."""
-    if scheduler is not None:
-        return _on_dask(scheduler, args, n, on_result, task)
-    init, one = _task(task)
-    rows: list[dict[str, Any]] = []
-    if workers <= 1:
-        init(*args)
-        for i in range(n):
-            rows.append(one(i))
-            if on_result:
-                on_result(rows[-1])
-        return rows
-    with ProcessPoolExecutor(workers, initializer=init, initargs=args) as pool:
-        for row in pool.map(one, range(n)):
-            rows.append(row)
-            if on_result:
-                on_result(row)
-    return rows
 
 
 def bench_fit_curve(

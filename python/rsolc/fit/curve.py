@@ -23,7 +23,7 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -161,6 +161,14 @@ class CurveData:
         return np.isfinite(self.counts)
 
 
+class CountsExpectation(NamedTuple):
+    """Unit-gain counts μ (DN) and variance (DN²), each (P, T), and the full scale (DN)."""
+
+    mu_dn: F64
+    var_dn: F64
+    full_scale_dn: float
+
+
 @dataclass(frozen=True)
 class CurveProblem:
     """The model of one recording: satellite, instrument, geometry (C = 1), effects."""
@@ -223,11 +231,13 @@ class CurveProblem:
     def full_scale_dn(self) -> float:
         """The recording's largest count: the ADC's 2^b − 1, widened as the
         pipeline widens it where an effect reads the transect's pixels out one
-        by one (saturation; rsolc.noise.counts.readout_telescope)."""
+        by one (saturation; rsolc.noise.counts.readout_telescope). It depends on
+        the geometry and the seeing, not on the attitude."""
         if not self.effects:
             return full_scale_dn(self.telescope)
-        signal = self._signal([Maneuver("inactive")], np.array([[0.0, 0.0, 1.0]]), np.eye(3)[None])
-        return full_scale_dn(readout_telescope(self.telescope, signal.readout_pixels))
+        return self.expected_counts(
+            [Maneuver("inactive")], np.array([[0.0, 0.0, 1.0]]), np.eye(3)[None]
+        ).full_scale_dn
 
     @property
     def dn_per_electron(self) -> float:
@@ -238,6 +248,13 @@ class CurveProblem:
         """Expected counts μ (DN) and their variance (DN², digitisation included) of P
         attitudes at unit gain, each (P, T): one batched pipeline call, the
         noise stage's expectation (rsolc.noise.counts.unit_gain_counts)."""
+        e = self.expected_counts(maneuvers, axes, initials)
+        return e.mu_dn, e.var_dn
+
+    def expected_counts(
+        self, maneuvers: Sequence[Maneuver], axes: F64, initials: F64
+    ) -> CountsExpectation:
+        """:meth:`expected` and the full scale of the same pipeline call."""
         signal = self._signal(maneuvers, axes, initials)
         mean, variance = signal.mean, signal.variance
         if self.modulation is not None:
@@ -246,7 +263,9 @@ class CurveProblem:
             m = self.modulation[None, :]
             variance = variance + (m - 1.0) * mean
             mean = mean * m
-        return unit_gain_counts(mean, variance, self.telescope)
+        mu, var = unit_gain_counts(mean, variance, self.telescope)
+        scale = full_scale_dn(readout_telescope(self.telescope, signal.readout_pixels))
+        return CountsExpectation(mu, var, scale)
 
     def _signal(self, maneuvers: Sequence[Maneuver], axes: F64, initials: F64) -> Signal:
         p = len(maneuvers)
@@ -426,10 +445,10 @@ def neg2_costs(problem: CurveProblem, form: Form, us: F64, gains: F64 | None) ->
         mans.append(form.maneuver(values, problem.maneuver_duration_s))
         axes.append(axis)
         initials.append(r0)
-    mu, var = problem.expected(mans, np.array(axes), np.array(initials))
+    mu, var, full_scale = problem.expected_counts(mans, np.array(axes), np.array(initials))
     c = problem.data.counts[None, :]
     g = profiled_gain(c, mu, var) if gains is None else gains
-    neg2, _ = neg2_log_likelihood(c, mu, var, g, problem.full_scale_dn)
+    neg2, _ = neg2_log_likelihood(c, mu, var, g, full_scale)
     return np.asarray(np.where(np.isfinite(neg2), neg2, np.inf))
 
 

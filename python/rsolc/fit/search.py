@@ -134,9 +134,9 @@ def _phase_costs(problem: CurveProblem, form: Form, us: F64) -> tuple[F64, NDArr
             mans.append(man)
             axes.append(k_obs)
             initials.append(r @ q)
-    mu, var = problem.expected(mans, np.array(axes), np.array(initials))
+    mu, var, full_scale = problem.expected_counts(mans, np.array(axes), np.array(initials))
     c = problem.data.counts[None, :]
-    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var), problem.full_scale_dn)
+    neg2, _ = neg2_log_likelihood(c, mu, var, profiled_gain(c, mu, var), full_scale)
     neg2 = np.where(np.isfinite(neg2), neg2, np.inf).reshape(len(us), N_PHASES)
     return np.asarray(neg2.min(axis=1)), np.asarray(neg2.argmin(axis=1))
 
