@@ -7,6 +7,7 @@ from typing import Any
 import click
 
 from rsolc_cli.options import (
+    json_option,
     maneuver_option,
     materials_option,
     mesh_option,
@@ -16,6 +17,7 @@ from rsolc_cli.options import (
     search_options,
     seed_option,
 )
+from rsolc_cli.outputs import check_outputs, emit_json, readable
 
 
 @click.group()
@@ -34,7 +36,7 @@ def bench() -> None:
 @maneuver_option("The class(es) each fit may choose from (auto: all, ranked by BIC).")
 @parallel_options("Fit")
 @search_options
-@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
+@json_option("the results")
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
 @overwrite_option()
 @quiet_option()
@@ -63,7 +65,7 @@ def bench_fit_curve_cmd(
     \b
     Example:
       rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2 --json b.json
-      rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786
+      rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786 --json -
     """
     _check_outputs(json_out, plot_out, scheduler, overwrite)
     from rsolc.bench.fit_curve import bench_fit_curve
@@ -92,28 +94,29 @@ def bench_fit_curve_cmd(
         on_result=say,
     )
     t = result["tumbling"]
-    click.echo(
+    echo = readable(json_out)
+    echo(
         f"{n_curves} fits: class accuracy {result['class_accuracy']:.1%}, chi2/dof median "
         f"{result['chi2_dof_median']:.2f} ({result['chi2_dof_within_0.9_1.1']:.0%} within "
         f"0.9-1.1), {result['seconds_per_fit_median']:.0f} s per fit"
     )
-    click.echo(
+    echo(
         f"shipped CNN on the same curves: class accuracy {result['cnn_class_accuracy']:.1%} "
         f"(fit right where the CNN is wrong: {len(result['fit_right_cnn_wrong'])}, "
         f"the reverse: {len(result['cnn_right_fit_wrong'])})"
     )
     if t["curves"]:
-        click.echo(
+        echo(
             f"tumbling ({t['curves']}): omega0 error median {t['omega0_rel_error_median']:.1%}, "
             f"p90 {t['omega0_rel_error_p90']:.1%}, within 5 % {t['share_within_5pct']:.0%}, "
             f"at an alias {t['share_at_alias']:.0%}"
         )
-    _write_json(result, json_out)
+    emit_json(result, json_out)
     if plot_out is not None:
         from rsolc.plots.fit import plot_fit_bench
 
         plot_fit_bench(result, plot_out)
-        click.echo(f"wrote {plot_out}")
+        echo(f"wrote {plot_out}")
 
 
 @bench.command("diagnose")
@@ -138,7 +141,7 @@ def bench_fit_curve_cmd(
     help="Passes with the Sun below this altitude at the site, deg (the dataset's default).",
 )
 @search_options
-@click.option("--json", "json_out", type=click.Path(dir_okay=False), default=None)
+@json_option("the results")
 @click.option("--plot", "plot_out", type=click.Path(dir_okay=False), default=None)
 @overwrite_option()
 @quiet_option()
@@ -208,14 +211,15 @@ def bench_diagnose_cmd(
         max_sun_altitude_deg=max_sun_altitude_deg,
         on_result=say,
     )
+    echo = readable(json_out)
     for line in _diagnose_summary(result):
-        click.echo(line)
-    _write_json(result, json_out)
+        echo(line)
+    emit_json(result, json_out)
     if plot_out is not None:
         from rsolc.plots.diagnose import plot_diagnose_bench
 
         plot_diagnose_bench(result, plot_out)
-        click.echo(f"wrote {plot_out}")
+        echo(f"wrote {plot_out}")
 
 
 def _diagnose_summary(result: dict[str, Any]) -> list[str]:
@@ -239,28 +243,12 @@ def _check_outputs(
     json_out: str | None, plot_out: str | None, scheduler: str | None, overwrite: bool
 ) -> None:
     """A bench's outputs and scheduler are usable, before any work."""
-    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+    from rsolc.fileio import check_distinct_outputs
 
-    check_distinct_outputs(json_out, plot_out)
+    if json_out != "-":
+        check_distinct_outputs(json_out, plot_out)
     if scheduler is not None:
         from rsolc_cli.simulate import check_scheduler
 
         check_scheduler(scheduler)
-    for path in (json_out, plot_out):
-        if path is not None:
-            check_output(path, overwrite=overwrite)
-    if plot_out is not None:
-        check_plot_suffix(plot_out)
-
-
-def _write_json(result: dict[str, Any], json_out: str | None) -> None:
-    """The bench's JSON, written atomically."""
-    if json_out is None:
-        return
-    import json
-
-    from rsolc.fileio import atomic_output
-
-    with atomic_output(json_out) as tmp:
-        tmp.write_text(json.dumps(result, indent=2) + "\n", encoding="utf-8")
-    click.echo(f"wrote {json_out}")
+    check_outputs(json_out, plot=plot_out, overwrite=overwrite)

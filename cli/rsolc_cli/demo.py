@@ -2,15 +2,23 @@
 
 from __future__ import annotations
 
-import json
+from pathlib import Path
 from typing import Any
 
 import click
 
-from rsolc_cli.options import MAX_WORKERS, json_option, materials_option, number, seed_option
+from rsolc_cli.options import (
+    MAX_WORKERS,
+    json_option,
+    materials_option,
+    number,
+    overwrite_option,
+    seed_option,
+)
+from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, to_stdout
 
 
-@click.command()
+@click.command(cls=JsonCommand)
 @click.option(
     "--curves",
     "-n",
@@ -35,9 +43,16 @@ from rsolc_cli.options import MAX_WORKERS, json_option, materials_option, number
     default=None,
     help="Pass-catalogue cache (default $RSOLC_CACHE_DIR or ~/.cache/rsolc).",
 )
-@json_option(help="Print the summary as JSON.")
+@json_option("the summary", legacy_flag=True)
+@overwrite_option(help="Replace an existing --json file (the files in --out always are).")
 def demo(
-    curves: int, seed: int, out_dir: str, workers: int, cache_dir: str | None, as_json: bool
+    curves: int,
+    seed: int,
+    out_dir: str,
+    workers: int,
+    cache_dir: str | None,
+    json_out: str | None,
+    overwrite: bool,
 ) -> None:
     """The main job: a small labelled dataset on the shipped defaults, and its plots.
 
@@ -49,6 +64,7 @@ def demo(
     \b
     Example:
       rsolc demo --curves 40 --seed 0 --out out/demo
+      rsolc demo --curves 8 --seed 1 --json - | jq .files
     """
     from rsolc.fileio import check_output_dir
     from rsolc.vocabulary import CLASS_NAMES
@@ -56,18 +72,20 @@ def demo(
     # What the main job writes in --out, always replaced: checked before the work.
     files = ("demo.h5", "dataset.png", "curve_0.ecsv", *(f"curve_{c}.png" for c in CLASS_NAMES))
     check_output_dir(out_dir, files=files)
+    if json_out is not None and not to_stdout(json_out):
+        from rsolc.fileio import check_distinct_outputs
+
+        check_distinct_outputs(*(Path(out_dir) / name for name in files), json_out)
+    check_outputs(json_out, overwrite=overwrite)
     from rsolc.demo import run_demo
 
-    say = None if as_json else (lambda msg: click.echo(msg, err=True))
+    say = None if to_stdout(json_out) else (lambda msg: click.echo(msg, err=True))
     result = run_demo(
         out_dir, n_curves=curves, seed=seed, workers=workers, cache_dir=cache_dir, say=say
     )
-    if as_json:
-        click.echo(
-            json.dumps(
-                {"curves": [r.as_dict() for r in result.rows], "files": result.files}, indent=2
-            )
-        )
+    summary = {"curves": [r.as_dict() for r in result.rows], "files": result.files}
+    if to_stdout(json_out):
+        emit_json(summary, json_out)
         return
     click.echo(
         f"{'#':>3} {'class':<13}{'maneuver':<23}{'w0 deg/s':>9}{'max el':>8}"
@@ -84,9 +102,10 @@ def demo(
     click.echo("files:")
     for name, path in result.files.items():
         click.echo(f"  {name:<22}{path}")
+    emit_json(summary, json_out)
 
 
-@click.command("mesh-info")
+@click.command("mesh-info", cls=JsonCommand)
 @click.argument("mesh", type=click.Path(dir_okay=False))
 @materials_option("-m", help="Material table (default: the shipped one).")
 @click.option(
@@ -99,16 +118,24 @@ def demo(
 @click.option(
     "--default-material", default=None, help="Material for faces that name none (STL, PLY)."
 )
-@json_option(help="Print as JSON.")
+@json_option("the facets", legacy_flag=True)
+@overwrite_option(help="Replace an existing --json file.")
 def mesh_info(
-    mesh: str, materials: str | None, scale: float, default_material: str | None, as_json: bool
+    mesh: str,
+    materials: str | None,
+    scale: float,
+    default_material: str | None,
+    json_out: str | None,
+    overwrite: bool,
 ) -> None:
     """Load a mesh against a material table and report its facets.
 
     \b
     Example:
       rsolc mesh-info data/meshes/range_a_1p5u.obj -m data/materials.toml
+      rsolc mesh-info data/meshes/range_a_1p5u.obj --json - | jq .total_area_m2
     """
+    check_outputs(json_out, inputs=(mesh, materials), overwrite=overwrite)
     from rsolc.paths import DEFAULT_MATERIALS, data_path
     from rsolc.reflectance.satellite import load_satellite
 
@@ -125,8 +152,8 @@ def mesh_info(
         "area_m2": model.area_by_material(),
         "total_area_m2": float(model.areas.sum()),
     }
-    if as_json:
-        click.echo(json.dumps(info, indent=2))
+    if to_stdout(json_out):
+        emit_json(info, json_out)
         return
     click.echo(
         f"{mesh}: {info['facets']} facets ({info['dropped_faces']} zero-area dropped), "
@@ -134,3 +161,4 @@ def mesh_info(
     )
     for name, area in info["area_m2"].items():
         click.echo(f"  {name:<16}{area:.6f} m^2")
+    emit_json(info, json_out)

@@ -1,7 +1,8 @@
 """Entry point of the ``rsolc`` command: the root group and the error funnel.
 
-The commands live one group per module (demo, simulate, fit, ml, plot) and
-are registered here. Commands parse, call the library and print. Heavy
+The commands live one family per module (demo, simulate, fit_brdf,
+fit_curve, diagnose, train, evaluate, classify, plot, bench) and are
+registered here. Commands parse, call the library and print. Heavy
 imports (numpy, the engine) happen inside the commands so that
 ``rsolc --help`` is instant.
 
@@ -28,11 +29,15 @@ import click
 
 from rsolc._version import __version__
 from rsolc_cli.bench import bench
+from rsolc_cli.classify import classify
 from rsolc_cli.demo import demo, mesh_info
-from rsolc_cli.fit import diagnose_cmd, fit_brdf, fit_curve_cmd
-from rsolc_cli.ml import classify, evaluate, export_model_cmd, train
+from rsolc_cli.diagnose import diagnose_cmd
+from rsolc_cli.evaluate import evaluate
+from rsolc_cli.fit_brdf import fit_brdf
+from rsolc_cli.fit_curve import fit_curve_cmd
 from rsolc_cli.plot import plot
 from rsolc_cli.simulate import export_curve_cmd, simulate
+from rsolc_cli.train import export_model_cmd, train
 
 #: Exit status of bad input (the user can fix it).
 EXIT_INPUT = 2

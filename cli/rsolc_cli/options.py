@@ -64,9 +64,32 @@ def count(min: int = 0, max: int = MAX_COUNT) -> click.IntRange:
     return click.IntRange(min, max)
 
 
-def json_option(help: str = "Print the results as JSON.") -> Callable[[FC], FC]:
-    """``--json`` (flag, parameter ``as_json``)."""
-    return click.option("--json", "as_json", is_flag=True, help=help)
+def json_option(what: str = "the results", *, legacy_flag: bool = False) -> Callable[[FC], FC]:
+    """``--json PATH|-`` (parameter ``json_out``: a path, ``-`` or None): every
+    command's one spelling (rsolc_cli.outputs). ``legacy_flag``: the command
+    once had a bare ``--json`` flag, still read as ``--json -`` (deprecated);
+    the command then needs ``cls=JsonCommand``."""
+    from rsolc_cli.outputs import JsonOption
+
+    help = (
+        f"Write {what} as JSON to PATH, or with - to standard output (which then holds it alone)."
+    )
+    if legacy_flag:
+        help += (
+            " A bare --json (deprecated) means --json -. So that old command lines keep their"
+            " meaning, a word after --json is read as the command's argument where the command"
+            " needs one more, or takes any number of files and the word is an existing file;"
+            " --json=PATH always names the output."
+        )
+    return click.option(
+        "--json",
+        "json_out",
+        cls=JsonOption,
+        legacy_flag=legacy_flag,
+        metavar="PATH|-",
+        default=None,
+        help=help,
+    )
 
 
 def search_options(f: FC) -> FC:

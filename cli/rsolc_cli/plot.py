@@ -6,7 +6,8 @@ from pathlib import Path
 
 import click
 
-from rsolc_cli.options import number, overwrite_option, seed_option, track_options
+from rsolc_cli.options import json_option, number, overwrite_option, seed_option, track_options
+from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, to_stdout
 
 
 @click.group()
@@ -22,10 +23,7 @@ def plot() -> None:
 def check_figure(output: str, overwrite: bool, *inputs: str | None) -> None:
     """A figure's output, before the work: .png or .pdf, new (or --overwrite),
     a regular file in a writable directory, none of the inputs."""
-    from rsolc.fileio import check_output, check_plot_suffix
-
-    check_output(output, overwrite=overwrite, inputs=inputs)
-    check_plot_suffix(output)
+    check_outputs(plot=output, inputs=inputs, overwrite=overwrite)
 
 
 @plot.command("brdf")
@@ -133,7 +131,7 @@ def plot_dataset_cmd(file: str, output: str, overwrite: bool) -> None:
     click.echo(f"wrote {out}")
 
 
-@plot.command("effect")
+@plot.command("effect", cls=JsonCommand)
 @click.argument("physics", metavar="EFFECTS")
 @click.option(
     "--index",
@@ -147,10 +145,10 @@ def plot_dataset_cmd(file: str, output: str, overwrite: bool) -> None:
 @click.option(
     "-o", "--output", type=click.Path(dir_okay=False), default="effect.png", show_default=True
 )
-@click.option("--json", "json_out", is_flag=True, help="Also print Δχ² and the curve as JSON.")
+@json_option("Δχ² and the curve", legacy_flag=True)
 @overwrite_option(help="Replace an existing figure.")
 def plot_effect_cmd(
-    physics: str, index: int, seed: int, output: str, json_out: bool, overwrite: bool
+    physics: str, index: int, seed: int, output: str, json_out: str | None, overwrite: bool
 ) -> None:
     """The same curve with and without optional physics, and the difference over the noise.
 
@@ -162,11 +160,9 @@ def plot_effect_cmd(
     \b
     Example:
       rsolc plot effect earthshine:albedo=0.3 --index 12 -o earthshine.png
-      rsolc plot effect "earth_shadow,twilight_sky" --index 5 --seed 2
+      rsolc plot effect "earth_shadow,twilight_sky" --index 5 --seed 2 --json fx.json
     """
-    check_figure(output, overwrite)
-    import json
-
+    check_outputs(json_out, plot=output, overwrite=overwrite)
     from rsolc.dataset.compare import compare_effects
     from rsolc.dataset.draws import SimulationConfig
     from rsolc.dataset.jobs import _load, prepare_job
@@ -178,19 +174,15 @@ def plot_effect_cmd(
     cfg = SimulationConfig(n_curves=1, seed=seed)  # curve INDEX's draws need no others
     cmp = compare_effects(index, cfg, state, effects)
     out = plot_effect_comparison(cmp, output)
-    if json_out:
-        click.echo(
-            json.dumps(
-                {
-                    "figure": str(out),
-                    "effects": [e.as_dict() for e in effects],
-                    "delta_chi2": cmp.delta_chi2,
-                    "max_abs_normalised_difference": cmp.max_abs_normalised_difference,
-                    "curve": cmp.meta,
-                }
-            )
-        )
-    else:
+    if not to_stdout(json_out):
         click.echo(
             f"wrote {out} (delta chi^2 = {cmp.delta_chi2:.1f} over {cmp.time_s.size} samples)"
         )
+    report = {
+        "figure": str(out),
+        "effects": [e.as_dict() for e in effects],
+        "delta_chi2": cmp.delta_chi2,
+        "max_abs_normalised_difference": cmp.max_abs_normalised_difference,
+        "curve": cmp.meta,
+    }
+    emit_json(report, json_out)

@@ -28,7 +28,6 @@ FAST = ("--particles", "200", "--iterations", "30", "--quiet")
 JSON_HEAD = [*PARAMETER_NAMES, "rmse_pso", "rmse_powell", "n_measurements"]
 
 
-
 def write(path: Path, lines: list[str]) -> Path:
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
@@ -125,13 +124,34 @@ def test_plot_brdf(fitted: tuple[Path, Path, dict[str, Any]], tmp_path: Path, su
     assert figure.read_bytes().startswith(magic)
 
 
-def test_fit_brdf_json_flag_prints_the_document(tmp_path: Path) -> None:
+def test_fit_brdf_json_to_stdout_or_a_file(tmp_path: Path) -> None:
     csv = write(tmp_path / "m.csv", [HEADER, *GOOD_ROWS])
-    out = run("fit-brdf", csv, "--json", *TINY)
-    assert out.returncode == 0, out.stderr
+    out = run("fit-brdf", csv, "--json", "-", *TINY)
+    assert out.returncode == 0 and out.stderr == "", out.stderr
     doc = json.loads(out.stdout)
     assert list(doc)[: len(JSON_HEAD)] == JSON_HEAD
     assert doc["n_measurements"] == len(GOOD_ROWS)
+    # A file: the readable summary on stdout, the same document in the file.
+    target = tmp_path / "fit.json"
+    to_file = run("fit-brdf", csv, "--json", target, "-o", tmp_path / "mat.json", *TINY)
+    assert to_file.returncode == 0, to_file.stderr
+    assert "Beard–Maxwell fit of" in to_file.stdout
+    assert to_file.stdout.rstrip().endswith(f"wrote {target}")
+    again = load(target)
+    assert again.pop("elapsed_s") is not None and doc.pop("elapsed_s") is not None
+    assert again == doc and load(tmp_path / "mat.json")["n"] == doc["n"]
+    # The old flag, before an option or last, prints the document (deprecated).
+    for argv in ((csv, "--json", *TINY), (csv, *TINY, "--json"), ("--json", csv, *TINY)):
+        old = run("fit-brdf", *argv)
+        assert old.returncode == 0, old.stderr
+        assert old.stderr == "rsolc: warning: --json without a value is deprecated; use --json -\n"
+        assert json.loads(old.stdout)["n_measurements"] == len(GOOD_ROWS)
+    # --json MEASUREMENTS after the argument names the input: refused, untouched.
+    before = csv.read_bytes()
+    for argv in ((csv, "--json", csv), (f"--json={csv}", csv)):
+        same = run("fit-brdf", *argv, "--overwrite", *TINY)
+        assert same.returncode == 2 and "also an input" in same.stderr, same.stderr
+    assert csv.read_bytes() == before
 
 
 def test_fit_brdf_same_seed_same_swarm(tmp_path: Path) -> None:

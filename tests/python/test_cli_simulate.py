@@ -23,7 +23,7 @@ from rsolc.dataset.jobs import JobInputs, prepare_job, simulate_dataset
 from rsolc.dataset.store import read_dataset
 from rsolc.geometry.tle import tle_checksum
 from rsolc.paths import DEFAULT_MATERIALS, DEFAULT_SITE, DEFAULT_TLE, data_path
-from rsolc.recordings.recording import read_recording
+from rsolc.recordings import read_recording
 
 from .conftest import TEST_DATA
 from .harness import run

@@ -193,6 +193,46 @@ WRITERS = (
     Writer(
         "plot dataset", ".png", lambda w, o: ["plot", "dataset", w / "data.h5", "-o", o], "data.h5"
     ),
+    # --json PATH of every command that takes an input (the mesh, recording and
+    # classify's files are never read: the output is refused first).
+    Writer(
+        "mesh-info --json",
+        ".json",
+        lambda w, o: ["mesh-info", w / "material.json", "--json", o],
+        "material.json",
+    ),
+    Writer(
+        "fit-brdf --json",
+        ".json",
+        lambda w, o: ["fit-brdf", w / "meas.csv", "--json", o, *TINY],
+        "meas.csv",
+    ),
+    Writer(
+        "evaluate --json",
+        ".json",
+        lambda w, o: ["evaluate", w / "model.keras", w / "data.h5", "--json", o],
+        "model.keras.json",
+    ),
+    # classify's FILES take any number: an existing file after --json is an input,
+    # so the output is given as --json=PATH.
+    Writer(
+        "classify --json=",
+        ".json",
+        lambda w, o: ["classify", w / "meas.csv", f"--json={o}"],
+        "meas.csv",
+    ),
+    Writer(
+        "fit-curve --json",
+        ".json",
+        lambda w, o: ["fit-curve", w / "meas.csv", "--site", w / "site.toml", "--json", o],
+        "site.toml",
+    ),
+    Writer(
+        "diagnose --json",
+        ".json",
+        lambda w, o: ["diagnose", w / "meas.csv", "--json", o, "--plot", w / "d.png"],
+        "meas.csv",
+    ),
 )
 
 

@@ -88,6 +88,22 @@ def test_evaluate_reports_the_paper_metrics(small: dict[str, Any], tmp_path: Pat
     assert set(doc["inactive_by_magnitude_peaks"]) == {"<=1", ">=2"}
     assert doc["curves"] == 12  # 20 % of 60
     assert out.with_suffix(".png").is_file()
+    # --json: the same document on stdout alone, or in a file beside the summary.
+    argv = ("evaluate", str(small["model"]), str(small["data"]))
+    to_stdout = run(*argv, "--json", "-")
+    assert to_stdout.returncode == 0 and to_stdout.stderr == "", to_stdout.stderr
+    assert json.loads(to_stdout.stdout) == doc
+    target = tmp_path / "e.json"
+    to_file = run(*argv, "--json", str(target))
+    assert to_file.returncode == 0, to_file.stderr
+    assert to_file.stdout.startswith("paper on 12 test curves: accuracy ")
+    assert to_file.stdout.endswith(f"wrote {target}\n")
+    assert json.loads(target.read_text(encoding="utf-8")) == doc
+    # The old flag before the arguments still prints it; the model is not the output.
+    old = run("evaluate", "--json", *argv[1:])
+    assert old.returncode == 0 and "--json without a value is deprecated" in old.stderr
+    assert old.stdout == to_stdout.stdout
+    assert run(*argv, "--json", str(small["model"]), "--overwrite").returncode == 2
 
 
 def test_classify_ecsv_and_plain_csv(small: dict[str, Any], tmp_path: Path) -> None:
@@ -99,7 +115,7 @@ def test_classify_ecsv_and_plain_csv(small: dict[str, Any], tmp_path: Path) -> N
         f"{t:.1f},{c}" for t, c in zip(data["time_s"], data["counts"][1], strict=True)
     ]
     csv.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    res = run("classify", str(ecsv), str(csv), "--model", str(small["model"]), "--json")
+    res = run("classify", str(ecsv), str(csv), "--model", str(small["model"]), "--json", "-")
     assert res.returncode == 0, res.stderr
     rows = json.loads(res.stdout)
     assert len(rows) == 2
@@ -188,7 +204,7 @@ def test_classify_shipped_samples_picks_the_model_by_columns() -> None:
         data_path("samples").glob("sample_*.csv")
     )
     assert len(samples) == 8
-    res = run("classify", *map(str, samples), "--json")
+    res = run("classify", *map(str, samples), "--json", "-")
     assert res.returncode == 0, res.stderr
     rows = json.loads(res.stdout)
     assert [Path(r["model"]).name for r in rows] == ["rsolc.keras"] * 4 + ["counts.keras"] * 4

@@ -498,12 +498,3 @@ def best_model(problem: CurveProblem, result: FitResult) -> tuple[F64, F64]:
     """The best fit's expected counts g μ − ½ (DN, Eq. 27's floor) and their σ
     (DN), each (T,)."""
     return CurveModel(problem, result.form).counts(result.x[:-1], float(result.x[-1]))
-
-
-def __getattr__(name: str) -> Any:
-    # Transitional (this refactor): fit_curve moved to rsolc.fit.search.
-    if name == "fit_curve":
-        from rsolc.fit.search import fit_curve
-
-        return fit_curve
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

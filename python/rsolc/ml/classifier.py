@@ -137,7 +137,7 @@ class Classifier:
         return tuple(_SOURCES[c] for c in self.preprocessing.ancillary)
 
     def prepare_recording(self, rec: Any) -> NDArray[np.float32]:
-        """One recording (rsolc.recordings.recording.Recording) as inputs (W, length, C):
+        """One recording (rsolc.recordings.Recording) as inputs (W, length, C):
         one window of the model's length if the recording is that long or
         shorter, else overlapping windows (:meth:`prepare_windows`)."""
         return self.prepare_windows(rec).x
@@ -472,7 +472,7 @@ def select_classifier(recording: Recording, candidates: Sequence[Classifier]) ->
     Parameters
     ----------
     recording : Recording
-        The recording to classify (:func:`rsolc.recordings.recording.read_recording`).
+        The recording to classify (:func:`rsolc.recordings.read_recording`).
     candidates : sequence of Classifier
         In order of preference, e.g. from :func:`candidate_classifiers`; not empty.
 

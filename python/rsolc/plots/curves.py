@@ -73,9 +73,9 @@ def plot_curve(curve: Recording | Mapping[str, Any], path: str | Path, *, title:
     Parameters
     ----------
     curve : Recording or mapping
-        A :class:`~rsolc.recordings.recording.Recording` (from ``read_recording`` or
+        A :class:`~rsolc.recordings.Recording` (from ``read_recording`` or
         ``dataset_curve``) or a mapping with ``time_s``, ``counts``, the
-        series and ``meta`` (see :func:`rsolc.recordings.recording.as_recording`).
+        series and ``meta`` (see :func:`rsolc.recordings.as_recording`).
     path : str or Path
         Output, ``.png`` or ``.pdf``.
     title : str
