@@ -11,7 +11,7 @@ import json
 import sys
 
 from rsolc.bench import diagnose as bench
-from rsolc.diagnosis.diagnose import diagnose
+from rsolc.diagnosis import diagnose
 from rsolc.plots.diagnose import plot_diagnosis
 
 
@@ -22,15 +22,16 @@ def main(seed: int, index: int, out: str) -> None:
         problem, attitude="metadata", maneuver=d.maneuver, axis=d.axis, initial=d.initial
     )
     plot_diagnosis(report, arrays, out)
+    doc = report.to_dict()
     print(
         json.dumps(
             {
                 "truth": truth.case,
                 "params": truth.setting.values if truth.setting else {},
                 "detectability": truth.detectability,
-                "effects": report["effects"],
-                "anomalies": report["anomalies"],
-                "chi2_dof": [report["chi2_dof_before"], report["chi2_dof_after"]],
+                "effects": doc["effects"],
+                "anomalies": doc["anomalies"],
+                "chi2_dof": [report.chi2_dof_before, report.chi2_dof_after],
             },
             indent=1,
             default=str,

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING
 
 import click
 
@@ -17,16 +16,8 @@ from rsolc_cli.recording_front import (
     warn,
 )
 
-
-def _field(record: Any, name: str) -> Any:
-    """A field of a report or a round's entry: a mapping's key, or a dataclass's
-    attribute (the library's reports move from the one to the other)."""
-    return record[name] if isinstance(record, Mapping) else getattr(record, name)
-
-
-def report_warnings(report: Any) -> list[str]:
-    """A diagnosis report's warnings."""
-    return list(_field(report, "warnings"))
+if TYPE_CHECKING:
+    from rsolc.diagnosis.report import CandidateTrial
 
 
 @click.command("diagnose")
@@ -74,11 +65,10 @@ def diagnose_cmd(
     rec, problem = read_problem(args)
     given = recording_attitude(rec.meta) if attitude == "metadata" else (None, None, None)
 
-    def say_candidate(entry: Any) -> None:
+    def say_candidate(entry: CandidateTrial) -> None:
         if not quiet:
             click.echo(
-                f"  round {_field(entry, 'round')}: {_field(entry, 'name'):<36} "
-                f"delta-BIC {_field(entry, 'delta_bic'):9.1f}",
+                f"  round {entry.round}: {entry.name:<36} delta-BIC {entry.delta_bic:9.1f}",
                 err=True,
             )
 
@@ -93,7 +83,7 @@ def diagnose_cmd(
         fit_options=args.fit_options(),
         on_candidate=say_candidate,
     )
-    for text in report_warnings(report):
+    for text in report.warnings:
         warn(text)
     say = readable(args.json_out)
     for line in summary_lines(report):

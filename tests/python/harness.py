@@ -35,14 +35,14 @@ def deadline(seconds: float) -> Iterator[None]:
         signal.signal(signal.SIGALRM, previous)
 
 
-def _limit_memory(limit_bytes: int) -> Callable[[], None]:
+def limit_memory(limit_bytes: int) -> Callable[[], None]:
     def limit() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (limit_bytes, limit_bytes))
 
     return limit
 
 
-def _child_env(extra: dict[str, str] | None) -> dict[str, str]:
+def child_env(extra: dict[str, str] | None) -> dict[str, str]:
     """This environment (plus ``extra``) with PYTHONPATH made absolute: a child
     that runs in another folder still finds the tree under test."""
     env = {**os.environ, **(extra or {})}
@@ -69,6 +69,6 @@ def run(
         check=False,
         cwd=cwd,
         timeout=timeout,
-        env=_child_env(env),
-        preexec_fn=None if memory_bytes is None else _limit_memory(memory_bytes),
+        env=child_env(env),
+        preexec_fn=None if memory_bytes is None else limit_memory(memory_bytes),
     )

@@ -23,7 +23,6 @@ from __future__ import annotations
 import io
 import json
 import os
-import resource
 import subprocess
 import sys
 import tempfile
@@ -49,7 +48,7 @@ from rsolc.reflectance.measurements import BrdfMeasurements, read_measurements
 from rsolc.reflectance.satellite import load_satellite
 
 from .conftest import DATA, REPO, TEST_DATA
-from .harness import deadline
+from .harness import child_env, deadline, limit_memory, run
 
 CSV = DATA / "samples" / "sample_0.csv"
 ECSV = DATA / "samples" / "sample_0.ecsv"
@@ -117,33 +116,11 @@ def refused(read: Callable[[], Any], *fragments: str, seconds: float = 20.0) -> 
     return message
 
 
-def _limit_memory() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
-
-
-def _child_env() -> dict[str, str]:
-    """This environment with PYTHONPATH made absolute (the children run elsewhere)."""
-    env = dict(os.environ)
-    if env.get("PYTHONPATH"):
-        parts = env["PYTHONPATH"].split(os.pathsep)
-        env["PYTHONPATH"] = os.pathsep.join(str(Path(p).resolve()) for p in parts if p)
-    return env
-
-
 def cli(
     *args: str | Path, cwd: Path, timeout: float = 60.0, memory: bool = True
 ) -> subprocess.CompletedProcess[str]:
     """The real CLI in a subprocess (under a 2 GiB address-space limit)."""
-    return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *map(str, args)],
-        capture_output=True,
-        text=True,
-        check=False,
-        cwd=cwd,
-        env=_child_env(),
-        timeout=timeout,
-        preexec_fn=_limit_memory if memory else None,
-    )
+    return run(*args, cwd=cwd, timeout=timeout, memory_bytes=(2 << 30) if memory else None)
 
 
 def one_line_exit_2(
@@ -716,8 +693,8 @@ def test_obj_meshes_malformed(tmp_path: Path) -> None:
         text=True,
         timeout=120,
         check=False,
-        env=_child_env(),
-        preexec_fn=_limit_memory,
+        env=child_env(None),
+        preexec_fn=limit_memory(2 << 30),
     )
     records = [json.loads(line) for line in res.stdout.splitlines()]
     assert res.returncode == 0, (records[-1:], res.stderr[-2000:])

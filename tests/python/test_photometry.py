@@ -274,7 +274,7 @@ def test_time_symmetric_prediction_matches_training_placement() -> None:
 
 
 def test_classify_real_tracks_one_result_per_track_with_flags() -> None:
-    res = run("classify", str(REAL), "--json")
+    res = run("classify", str(REAL), "--json", "-")
     assert res.returncode == 0, res.stderr
     rows = json.loads(res.stdout)
     assert [r["track"] for r in rows] == ["18919943", "18905819", "18909113", "18909283"]
@@ -303,7 +303,7 @@ def test_classify_batch_reports_bad_files_and_goes_on(tmp_path: Path) -> None:
         "time,counts\n"
         + "".join(f"{a:.1f},{b:.1f}\n" for a, b in zip(t[:150], c[:150], strict=True)),
     )
-    res = run("classify", str(bad), str(good), str(short), "--json")
+    res = run("classify", str(bad), str(good), str(short), "--json", "-")
     assert res.returncode == 2
     rows = json.loads(res.stdout)
     assert [r["file"] for r in rows] == [str(bad), str(good), str(short)]
@@ -322,7 +322,7 @@ def test_cadence_far_from_the_model_is_flagged(tmp_path: Path) -> None:
         tmp_path / "slow.csv",
         "time,counts\n" + "".join(f"{a:.1f},{b:.1f}\n" for a, b in zip(t, c, strict=True)),
     )
-    rows = json.loads(run("classify", str(p), "--json").stdout)
+    rows = json.loads(run("classify", str(p), "--json", "-").stdout)
     assert rows[0]["unlike_training"]
     assert any(f["flag"] == "cadence" and "every 1 s" in f["reason"] for f in rows[0]["flags"])
 
@@ -366,7 +366,7 @@ def test_a_bad_track_is_its_own_error_row(tmp_path: Path) -> None:
     )
 
     p = write(tmp_path / "two.txt", MMT_HEADER + good + short)
-    res = run("classify", str(p), "--json")
+    res = run("classify", str(p), "--json", "-")
     assert res.returncode == 2
     rows = json.loads(res.stdout)
     assert rows[0]["track"] == "1" and "class" in rows[0]

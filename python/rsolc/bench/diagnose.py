@@ -66,7 +66,7 @@ def init(
 
 def one(index: int) -> dict[str, Any]:
     """Simulate recording ``index``, diagnose it blind, score it."""
-    from rsolc.diagnosis.diagnose import diagnose
+    from rsolc.diagnosis import diagnose
     from rsolc.fit.swarm import SwarmSettings
 
     d, _, problem, truth = simulate_truth(index)
@@ -88,41 +88,41 @@ def one(index: int) -> dict[str, Any]:
         },
     )
     elapsed = time.perf_counter() - t0
-    names = [e["name"] for e in report["effects"]]
+    names = [e.name for e in report.effects]
     if names:
         diagnosed = names[0] if len(names) == 1 else "+".join(names)
-    elif report["parameter_changes"]:
-        diagnosed = "parameter:" + report["parameter_changes"][0]["name"]
-    elif report["unexplained"]:
+    elif report.parameter_changes:
+        diagnosed = "parameter:" + report.parameter_changes[0].name
+    elif report.unexplained:
         diagnosed = "unexplained"
     else:
         diagnosed = "none"
     true_name = truth.case
     if true_name == "none":
-        correct = not names and not report["parameter_changes"]
+        correct = not names and not report.parameter_changes
     elif true_name == FOREIGN:
-        correct = not names and report["unexplained"]
+        correct = not names and report.unexplained
     else:
         correct = names == [true_name]
     recovered: dict[str, Any] = {}
     if truth.setting is not None and true_name in names:
-        e = report["effects"][names.index(true_name)]
+        e = report.effects[names.index(true_name)]
         for k, v in truth.setting.values.items():
-            s = e["uncertainties"].get(k)
-            lo, hi = e["interval_2sigma"].get(k, [math.nan, math.nan])
+            s = e.uncertainties.get(k, math.nan)
+            lo, hi = e.interval_2sigma.get(k, [math.nan, math.nan])
             recovered[k] = {
                 "true": v,
-                "fit": e["params"].get(k),
-                "sigma": s,
+                "fit": e.params.get(k),
+                "sigma": s if math.isfinite(s) else None,
                 "interval_2sigma": [lo, hi],
                 # Inside the scanned Δ(−2 ln L) ≤ 4 interval (the curvature's
                 # ±2σ where no scan exists).
                 "within_2sigma": bool(lo <= v <= hi)
                 if math.isfinite(lo)
-                else bool(s is not None and abs(e["params"][k] - v) <= 2 * s),
+                else bool(math.isfinite(s) and abs(e.params[k] - v) <= 2 * s),
             }
     core = truth.core if truth.core is not None else truth.affected
-    iou = _iou(report["intervals"], problem.data.time_s, core)
+    iou = _iou(report.intervals, problem.data.time_s, core)
     true_chi2 = true_chi2_dof(problem, d, truth)
     return {
         "index": index,
@@ -138,14 +138,14 @@ def one(index: int) -> dict[str, Any]:
         "affected_share": float(np.mean(truth.affected)),
         "core_share": float(np.mean(core)),
         "iou": iou,
-        "chi2_dof_before": report["chi2_dof_before"],
-        "chi2_dof_after": report["chi2_dof_after"],
+        "chi2_dof_before": report.chi2_dof_before,
+        "chi2_dof_after": report.chi2_dof_after,
         "chi2_dof_true": true_chi2,
-        "unexplained": report["unexplained"],
+        "unexplained": report.unexplained,
         "class": d.maneuver.label,
         "seconds": elapsed,
         "candidates": [
-            {k: c[k] for k in ("name", "round", "delta_bic")} for c in report["candidates"]
+            {"name": c.name, "round": c.round, "delta_bic": c.delta_bic} for c in report.candidates
         ],
     }
 

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rsolc.fileio import check_plot_suffix
 from rsolc.plots.common import _pyplot, save_figure
+
+if TYPE_CHECKING:
+    from rsolc.diagnosis import DiagnosisArrays, DiagnosisReport
 
 
 def _shade(ax: Any, spans: list[list[float]], t0: float, color: str) -> None:
@@ -16,7 +19,7 @@ def _shade(ax: Any, spans: list[list[float]], t0: float, color: str) -> None:
         ax.axvspan(t0 + a, t0 + b, color=color, alpha=0.18, lw=0)
 
 
-def plot_diagnosis(report: dict[str, Any], arrays: dict[str, Any], path: str | Path) -> Path:
+def plot_diagnosis(report: DiagnosisReport, arrays: DiagnosisArrays, path: str | Path) -> Path:
     """Recording with the baseline and improved fits; residuals / σ before (the
     located intervals shaded) and after (what remains unexplained shaded); and
     the covariate relation that pointed to the first accepted candidate (else
@@ -25,19 +28,19 @@ def plot_diagnosis(report: dict[str, Any], arrays: dict[str, Any], path: str | P
     check_plot_suffix(path)
     plt = _pyplot()
     fig, axes = plt.subplots(4, 1, figsize=(10, 11), height_ratios=[2, 1, 1, 1.3])
-    t = np.asarray(arrays["time_s"], dtype=np.float64)
+    t = np.asarray(arrays.time_s, dtype=np.float64)
     t0 = float(t[0])
     top, before, after, cov = axes
-    top.plot(t, arrays["counts"], ".", ms=2.0, color="C0", label="recording")
-    top.plot(t, arrays["before"], "-", lw=1.0, color="C7", label="baseline")
-    top.plot(t, arrays["after"], "-", lw=1.0, color="C3", label="with the accepted effects")
+    top.plot(t, arrays.counts, ".", ms=2.0, color="C0", label="recording")
+    top.plot(t, arrays.before, "-", lw=1.0, color="C7", label="baseline")
+    top.plot(t, arrays.after, "-", lw=1.0, color="C3", label="with the accepted effects")
     top.set_ylabel("digital counts [ADU]")
     top.legend(loc="upper left", fontsize=8)
-    for ax, key, spans, color, label in (
-        (before, "z_before", report["intervals"], "C1", "before"),
-        (after, "z_after", report["unexplained_intervals"], "C4", "after"),
+    for ax, z, spans, color, label in (
+        (before, arrays.z_before, report.intervals, "C1", "before"),
+        (after, arrays.z_after, report.unexplained_intervals, "C4", "after"),
     ):
-        ax.plot(t, arrays[key], ".", ms=1.8, color="C2")
+        ax.plot(t, z, ".", ms=1.8, color="C2")
         ax.axhline(0.0, color="k", lw=0.8)
         for level in (-3.0, 3.0):
             ax.axhline(level, color="k", lw=0.6, ls=":")
@@ -47,36 +50,36 @@ def plot_diagnosis(report: dict[str, Any], arrays: dict[str, Any], path: str | P
     after.set_xlabel("time [s]")
     for ax in (top, before, after):
         ax.grid(alpha=0.3)
-    chosen = [*report["effects"], *report["parameter_changes"]]
-    ev = chosen[0].get("evidence") if chosen else None
-    rel = arrays["relations"]
-    if ev is None and rel:
+    chosen = [e.evidence for e in report.effects] + [c.evidence for c in report.parameter_changes]
+    ev = chosen[0] if chosen else None
+    shown = (ev.covariate, ev.statistic, ev.rho) if ev is not None else None
+    rel = arrays.relations
+    if shown is None and rel:
         name, stat = min(
             ((k, s) for k in rel for s in ("mean", "variance")),
-            key=lambda ks: rel[ks[0]][ks[1]]["p"],
+            key=lambda ks: rel[ks[0]].of(ks[1]).p,
         )
-        ev = {"covariate": name, "statistic": stat, "rho": rel[name][stat]["rho"]}
-    if ev is not None and ev["covariate"] in rel:
-        bins = np.asarray(rel[ev["covariate"]]["bins"])
-        col = 1 if ev["statistic"] == "mean" else 2
+        shown = (name, stat, rel[name].of(stat).rho)
+    if shown is not None and shown[0] in rel:
+        covariate, statistic, rho = shown
+        bins = np.asarray(rel[covariate].bins)
+        col = 1 if statistic == "mean" else 2
         cov.plot(bins[:, 0], bins[:, col], "o-", color="C5")
         cov.axhline(0.0 if col == 1 else 1.0, color="k", lw=0.8)
-        cov.set_xlabel(ev["covariate"])
+        cov.set_xlabel(covariate)
         cov.set_ylabel("mean residual / σ" if col == 1 else "mean (residual / σ)²")
         cov.set_title(
-            f"baseline residuals against {ev['covariate']} (Spearman ρ = {ev['rho']:.2f})",
+            f"baseline residuals against {covariate} (Spearman ρ = {rho:.2f})",
             fontsize=9,
         )
         cov.grid(alpha=0.3)
     else:
         cov.set_axis_off()
-    names = [e["name"] for e in report["effects"]] + [
-        c["name"] for c in report["parameter_changes"]
-    ]
+    names = [e.name for e in report.effects] + [c.name for c in report.parameter_changes]
     fig.suptitle(
         f"diagnose: {', '.join(names) or 'nothing accepted'}"
-        f"{' + unexplained' if report['unexplained'] else ''}; χ²/dof "
-        f"{report['chi2_dof_before']:.3f} → {report['chi2_dof_after']:.3f}",
+        f"{' + unexplained' if report.unexplained else ''}; χ²/dof "
+        f"{report.chi2_dof_before:.3f} → {report.chi2_dof_after:.3f}",
         fontsize=10,
     )
     fig.tight_layout()
