@@ -122,7 +122,7 @@ def diagnose(
             neg2=neg2_at(plain, state.form, state.u, state.log_gain),
         )
         if attitude_free:
-            state = refit(state, None, attitude_free=True, seed=seed).state
+            state = refit(state, None, attitude_free=True, seed=seed, step="final").state
     warnings = []
     if base.chi2_dof() > POOR_BASELINE_CHI2_DOF and attitude_free:
         warnings.append(

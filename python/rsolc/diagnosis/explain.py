@@ -109,7 +109,7 @@ def explain(
             for i, span in enumerate(spots)
         ]
         for cand in [*pool, *local]:
-            r = refit(state, cand, attitude_free=attitude_free, seed=seed + rnd)
+            r = refit(state, cand, attitude_free=attitude_free, seed=seed, step=f"round{rnd}")
             d_bic = state.bic(n) - r.state.bic(n)
             trial = _trial(cand, r, d_bic, rnd)
             found.tried.append(trial)
@@ -127,7 +127,8 @@ def explain(
             state,
             cand,
             attitude_free=attitude_free,
-            seed=seed + rnd,
+            seed=seed,
+            step=f"round{rnd}-polish",
             start=r.x,
             evaluations=POLISH_EVALUATIONS,
         )

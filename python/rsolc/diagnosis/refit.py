@@ -61,13 +61,19 @@ def refit(
     *,
     attitude_free: bool,
     seed: int,
+    step: str = "baseline",
     start: F64 | None = None,
     evaluations: int | None = None,
 ) -> Refit:
     """The state refitted with a candidate added (None: the baseline alone):
     its parameters from a grid (the best STARTS refined; or from ``start``, a
     search vector), the gain and, where ``attitude_free``, the attitude too,
-    by PRAXIS. The parameters' 1σ come from the curvature of −2 ln L."""
+    by PRAXIS. The parameters' 1σ come from the curvature of −2 ln L.
+
+    PRAXIS's random steps come from the named stream
+    ``diagnose-{step}-{candidate}`` of the run's ``seed`` (rsolc.rng): each
+    step of the diagnosis (``baseline``, ``round2``, ``round2-polish``,
+    ``final``) and each candidate draws its own, whatever the seed."""
     knobs = candidate.parameters if candidate is not None else ()
     nk = len(knobs)
     lo_u, hi_u = state.model.box
@@ -112,7 +118,7 @@ def refit(
     if evaluations is None:
         evaluations = EVALUATIONS[1] if attitude_free else EVALUATIONS[0]
     settings = refine_settings(evaluations)
-    stream = f"diagnose-{candidate.name if candidate else 'baseline'}"
+    stream = f"diagnose-{step}-{candidate.name if candidate else 'baseline'}"
     best: tuple[float, F64] | None = None
     for i, (_, v0) in enumerate(starts[: (1 if attitude_free else STARTS)]):
         r = praxis(cost, np.clip(v0, lo, hi), lo, hi, settings, seed=praxis_seed(seed, i, stream))
