@@ -151,6 +151,45 @@ def read_bytes(path: str | Path, limit: int, *, what: str = "file") -> bytes:
     return data
 
 
+def sha256_of(path: str | Path, limit: int, *, what: str = "file") -> str:
+    """SHA-256 of a regular file of at most ``limit`` bytes, streamed in 1 MiB
+    chunks (never the whole file in memory); never blocks.
+
+    Raises
+    ------
+    InputError
+        As :func:`read_bytes`.
+    """
+    import hashlib
+
+    p = Path(path)
+    regular_file(p, what=what, limit=limit)
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        fd = os.open(p, flags)
+    except OSError as exc:
+        raise InputError(f"cannot read {what}: {exc.strerror}", path=p) from None
+    h = hashlib.sha256()
+    seen = 0
+    try:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):  # swapped since the stat
+            raise _not_regular(mode, what, p)
+        while seen <= limit:
+            chunk = os.read(fd, min(limit + 1 - seen, MIB))
+            if not chunk:
+                break
+            h.update(chunk)
+            seen += len(chunk)
+    except OSError as exc:
+        raise InputError(f"cannot read {what}: {exc.strerror}", path=p) from None
+    finally:
+        os.close(fd)
+    if seen > limit:
+        raise InputError(f"{what} too large: more than {_size(limit)} (the limit)", path=p)
+    return h.hexdigest()
+
+
 def decode_text(data: bytes, path: str | Path | None = None, *, bom: bool = False) -> str:
     """UTF-8 text of ``data`` (a leading byte-order mark dropped when ``bom``).
 
