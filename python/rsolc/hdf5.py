@@ -2,8 +2,9 @@
 
 :func:`open_hdf5` opens a file for reading only if it is a regular file that
 starts with the HDF5 signature, refuses soft, external and user-defined
-links, external storage and virtual datasets anywhere in it, and refuses a
-dataset that declares more bytes than it can hold (shape x item size beyond
+links, external storage, virtual datasets and objects carrying more than
+:data:`MAX_ATTRIBUTES` attributes anywhere in it, and refuses a dataset that
+declares more bytes than it can hold (shape x item size beyond
 :data:`MAX_EXPANSION` times the bytes it occupies in the file, plus
 :data:`EXPANSION_SLACK_BYTES`). What it yields, :class:`Hdf5File`, checks
 each dataset's type and shape against what the reader expects before
@@ -242,12 +243,31 @@ class Hdf5File:
         return {name: self.attr(name, on=on) for name in self.file[on].attrs}
 
 
+class _DuplicateKey(ValueError):
+    """A JSON object holds the same key twice."""
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook``: the object as a dict, refusing a key given twice
+    (``json.loads`` would keep the last value silently)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            shown = key if len(key) <= 40 else key[:40] + "..."
+            raise _DuplicateKey(f"JSON object holds the key {shown!r} more than once")
+        out[key] = value
+    return out
+
+
 def parse_json(text: str, fail: Any) -> Any:
-    """``json.loads(text)``; a syntax error or too deep nesting is ``fail(message)``."""
+    """``json.loads(text)``; a syntax error, a key given twice in one object or
+    too deep nesting is ``fail(message)``."""
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_unique_keys)
     except RecursionError:
         raise fail("JSON nested too deeply") from None
+    except _DuplicateKey as exc:
+        raise fail(str(exc)) from None
     except ValueError as exc:
         raise fail(f"not valid JSON ({_one_line(exc)})") from None
 
@@ -268,8 +288,9 @@ def _kinds(kinds: str) -> str:
 
 
 def _scan(f: Any, path: Path) -> tuple[dict[str, Any], set[str]]:
-    """Every dataset and group of ``f``; refuses links other than hard links, and files
-    with more than :data:`MAX_OBJECTS` of them."""
+    """Every dataset and group of ``f``; refuses links other than hard links, files
+    with more than :data:`MAX_OBJECTS` of them, and an object (group, dataset or
+    named datatype) with more than :data:`MAX_ATTRIBUTES` attributes."""
     import h5py
 
     links: list[tuple[str, Any]] = []
@@ -296,8 +317,15 @@ def _scan(f: Any, path: Path) -> tuple[dict[str, Any], set[str]]:
             raise InputError("user-defined link; refused", path=path, key=where)
         try:
             obj = f[name]
+            n_attrs = len(obj.attrs)
         except (OSError, KeyError, ValueError, RuntimeError) as exc:
             raise InputError(f"cannot open: {_one_line(exc)}", path=path, key=where) from None
+        if n_attrs > MAX_ATTRIBUTES:
+            raise InputError(
+                f"carries {n_attrs} attributes (at most {MAX_ATTRIBUTES} per object); refused",
+                path=path,
+                key=where,
+            )
         if isinstance(obj, h5py.Dataset):
             _check_storage(obj, path, where)
             datasets[name] = obj
@@ -381,8 +409,12 @@ def open_hdf5(path: str | Path, *, what: str | None = None) -> Iterator[Hdf5File
             now = st
         if (now.st_dev, now.st_ino) != (st.st_dev, st.st_ino):
             raise fail("the file was replaced while being opened")
-        if len(f.attrs) > MAX_ATTRIBUTES:
-            raise fail(f"more than {MAX_ATTRIBUTES} attributes")
+        n_attrs = len(f.attrs)
+        if n_attrs > MAX_ATTRIBUTES:
+            raise fail(
+                f"the root group carries {n_attrs} attributes "
+                f"(at most {MAX_ATTRIBUTES} per object); refused"
+            )
         datasets, groups = _scan(f, p)
         yield Hdf5File(f, p, datasets, groups)
 

@@ -285,6 +285,18 @@ def _json_float(allow_nan: bool) -> Callable[[str], float]:
     return parse
 
 
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook``: refuse a key given twice in one object (json.loads
+    would keep the last value without a word)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            shown = key if len(key) <= 40 else key[:40] + "..."
+            raise _Refused(f"the key {shown!r} appears more than once in one object")
+        out[key] = value
+    return out
+
+
 def _json_constant(allow_nan: bool) -> Callable[[str], float]:
     def parse(name: str) -> float:
         if not allow_nan:
@@ -312,7 +324,8 @@ def parse_json(
     Raises
     ------
     InputError
-        Invalid JSON (line and column), NaN/Infinity, an overflowing number,
+        Invalid JSON (line and column), a key twice in one object,
+        NaN/Infinity, an overflowing number,
         an integer of more than :data:`MAX_INT_DIGITS` digits, nesting
         deeper than :data:`MAX_DEPTH`.
     """
@@ -322,6 +335,7 @@ def parse_json(
             parse_int=_json_int,
             parse_float=_json_float(allow_nan),
             parse_constant=_json_constant(allow_nan),
+            object_pairs_hook=_unique_keys,
         )
     except _Refused as exc:
         raise InputError(f"invalid {what}: {exc}", path=path) from None

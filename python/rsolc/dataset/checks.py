@@ -3,7 +3,8 @@
 :func:`dataset_layout` checks what the file declares (nothing is read but
 attributes): the ``format`` attribute, ``counts`` (N, T) numeric, ``labels``
 (N,) integer, ``split`` (N,), ``time_s`` (T,), every ``meta/*`` with leading
-dimension N and every ``series/*`` (N, T), against the limits below.
+dimension N and every ``series/*`` (N, T), no group inside ``meta/`` or
+``series/``, against the limits below.
 :func:`read_rows` reads the arrays (all curves or a slice of them),
 :func:`read_header` the attributes (``class_names``, ``config`` as a
 :class:`SimulationConfig`, the JSON attributes) and :func:`check_values` the
@@ -62,6 +63,9 @@ META_TYPES: dict[str, tuple[str, tuple[int, ...]]] = {
     "max_elevation_deg": ("f", ()),
 }
 
+#: Groups that hold datasets only (no group inside them).
+_FLAT_GROUPS = ("meta", "series")
+
 #: JSON attributes holding an object of names to single-line text.
 _NAME_MAPS = ("inputs", "input_sha256")
 _NAME = re.compile(r"[A-Za-z0-9_.-]{1,64}")
@@ -117,6 +121,7 @@ def dataset_layout(h: Hdf5File) -> Layout:
     h.dataset("split", kinds="biu", shape=(n,))
     h.dataset("time_s", kinds="iuf", shape=(t,))
     names = ["counts", "labels", "split", "time_s"]
+    _check_no_nested_groups(h)
     for name in h.names("meta/"):
         _check_meta(h, name, n)
         names.append(name)
@@ -126,6 +131,18 @@ def dataset_layout(h: Hdf5File) -> Layout:
         h.dataset(name, kinds="iuf", shape=(n, t))
         names.append(name)
     return Layout(n=n, t=t, names=tuple(names))
+
+
+def _check_no_nested_groups(h: Hdf5File) -> None:
+    """``meta/`` and ``series/`` hold datasets only: a group inside either (empty or
+    not) is refused."""
+    for group in sorted(h.groups):
+        top, sep, _ = group.partition("/")
+        if sep and top in _FLAT_GROUPS:
+            raise h.error(
+                f"is a group inside {top}/; nested groups are not part of the dataset format",
+                group,
+            )
 
 
 def _check_meta(h: Hdf5File, name: str, n: int) -> None:

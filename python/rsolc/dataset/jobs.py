@@ -277,7 +277,9 @@ def simulate_dataset(
     The run holds ``OUTPUT.parts/lock`` (flock) throughout, so one output has
     one writer; on resume, temporary files of a killed run are removed and
     shards whose SHA-256 does not match are computed again
-    (:mod:`rsolc.dataset.parts`). Worker processes die with this process
+    (:mod:`rsolc.dataset.parts`). A run that fails leaves only its finished
+    shards with ``job.json`` (and, after an error, says so through ``say``),
+    or, with none finished, no ``OUTPUT.parts`` at all. Worker processes die with this process
     (Linux: ``PR_SET_PDEATHSIG``); Ctrl-C or SIGTERM stops them at once.
     """
     out = Path(output)
@@ -299,21 +301,47 @@ def simulate_dataset(
         "shard_size": shard_size,
         "rsolc": __version__,
     }
+    shards = plan.shards(cfg.n_curves)
     with parts_folder.output_lock(out):
         check_new_output(out, overwrite)  # again: a run may have finished while we waited
-        parts_folder.remove_stale_temporaries(out, plan.parts)
-        parts_folder.open_parts(plan.parts, job, note)
-        shards = plan.shards(cfg.n_curves)
-        parts_folder.verify_shards([p for _, _, p in shards], note)
-        _drop_unreadable_shards(shards, note)
-        todo = [s for s in shards if not s[2].exists()]
-        done = cfg.n_curves - sum(c for _, c, _ in todo)
-        if on_progress and done:
-            on_progress(done)
-        _run(cfg.to_json(), inputs, todo, workers, scheduler, on_progress)
-        _assemble(plan, shards, cfg, inputs, digest)
+        try:
+            parts_folder.remove_stale_temporaries(out, plan.parts)
+            parts_folder.open_parts(plan.parts, job, note)
+            parts_folder.verify_shards([p for _, _, p in shards], note)
+            _drop_unreadable_shards(shards, note)
+            todo = [s for s in shards if not s[2].exists()]
+            done = cfg.n_curves - sum(c for _, c, _ in todo)
+            if on_progress and done:
+                on_progress(done)
+            _run(cfg.to_json(), inputs, todo, workers, scheduler, on_progress)
+            _assemble(plan, shards, cfg, inputs, digest)
+        except BaseException as exc:
+            _after_failure(plan, job, shards, note if isinstance(exc, Exception) else None)
+            raise
         parts_folder.clear_parts(plan.parts)
     return out
+
+
+def _after_failure(
+    plan: RunPlan,
+    job: dict[str, Any],
+    shards: list[tuple[int, int, Path]],
+    note: Callable[[str], None] | None,
+) -> None:
+    """A run failed (an error, or ``note`` None: interrupted): keep only what rerunning
+    it needs (:func:`rsolc.dataset.parts.settle_failed_run`) and, after an error, say
+    what is kept. Never raises over the failure."""
+    try:
+        kept = parts_folder.settle_failed_run(
+            plan.output, plan.parts, job, [p for _, _, p in shards]
+        )
+    except OSError:
+        return
+    if kept and note is not None:
+        note(
+            f"{plan.parts}/ kept ({kept} of {len(shards)} shards finished): "
+            "run the same command again to resume from them"
+        )
 
 
 def _note(message: str) -> None:

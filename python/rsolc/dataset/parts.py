@@ -10,6 +10,9 @@
   computed again (:func:`verify_shards`).
 * Temporary files (``.NAME.XXXXXXXX.tmp``) left in the folder and beside the
   output by a killed run are removed on resume (:func:`remove_stale_temporaries`).
+* A run that fails leaves only what its rerun needs (:func:`settle_failed_run`):
+  its finished shards, their checksums and ``job.json``; with no shard
+  finished, nothing (the folder is removed with the lock).
 
 docs/formats.md ("One writer per output; damaged state") describes it.
 """
@@ -174,6 +177,43 @@ def open_parts(parts: Path, job: dict[str, Any], say: Say) -> None:
             tmp.write_text(json.dumps(job, indent=2), encoding="utf-8")
 
 
+def settle_failed_run(
+    output: Path, parts: Path, job: dict[str, Any], shards: list[Path]
+) -> int | None:
+    """Leave of a failed run only what rerunning it needs. Only while holding the lock.
+
+    If ``parts/job.json`` describes ``job`` (the run had taken the folder over):
+    temporary files, shards without their checksum and checksums without their
+    shard are removed; then, if no shard of ``shards`` is finished, everything
+    but the lock is removed too (``job.json``), so that the folder goes with the
+    lock (:func:`output_lock`). A folder holding another job's files is left
+    as it is (the run failed before :func:`open_parts` emptied it).
+
+    Returns
+    -------
+    int or None
+        The number of finished shards kept (0: the folder goes), or None when
+        the folder is not this job's.
+    """
+    if _read_job(parts / JOB_NAME) != job:
+        return None
+    remove_stale_temporaries(output, parts)
+    kept = 0
+    for shard in shards:
+        record = checksum_path(shard)
+        finished = shard.is_file() and not shard.is_symlink() and record.is_file()
+        if finished:
+            kept += 1
+            continue
+        for path in (shard, record):
+            with contextlib.suppress(OSError):
+                if path.exists() or path.is_symlink():
+                    _remove(path)
+    if kept == 0:
+        clear_parts(parts)
+    return kept
+
+
 def checksum_path(shard: Path) -> Path:
     """Where the SHA-256 of ``shard`` is kept."""
     return shard.with_name(shard.name + CHECKSUM_SUFFIX)
@@ -233,6 +273,7 @@ __all__ = [
     "output_lock",
     "parts_dir",
     "remove_stale_temporaries",
+    "settle_failed_run",
     "verify_shards",
     "write_checksum",
 ]

@@ -306,7 +306,9 @@ def get_effect(name: str) -> Effect:
 def parse_effects(text: str | None) -> tuple[EffectSetting, ...]:
     """Settings from the command-line syntax ``name[:param=value...][,name...]``.
 
-    An empty or missing text is no effect. Each effect may be named once.
+    An empty or missing text is no effect. Each effect may be named once, and
+    each of its parameters set once (``c_y=1:c_y=2`` is an InputError, not the
+    last one winning).
     """
     if text is None or not text.strip():
         return ()
@@ -319,16 +321,22 @@ def parse_effects(text: str | None) -> tuple[EffectSetting, ...]:
         draws: dict[str, list[str]] = {}
         for a in assignments:
             key, sep, value = a.partition("=")
-            if not sep or not key.strip():
+            key = key.strip()
+            if not sep or not key:
                 raise InputError(
                     f"--physics {text!r}: {a!r} is not PARAMETER=VALUE or PARAMETER=LO..HI "
                     "(syntax: name[:param=value...][,name...])"
                 )
+            if key in values or key in draws:
+                raise InputError(
+                    f"--physics {text!r}: parameter {key} of {name} is set more than once "
+                    "(give each parameter one value or one LO..HI range)"
+                )
             lo, dots, hi = value.strip().partition("..")
             if dots:
-                draws[key.strip()] = [lo.strip(), hi.strip()]
+                draws[key] = [lo.strip(), hi.strip()]
             else:
-                values[key.strip()] = value.strip()
+                values[key] = value.strip()
         out.append(get_effect(name).setting(draws, **values))  # type: ignore[arg-type]
     return check_unique(out)
 
@@ -356,8 +364,20 @@ def effects_to_json(settings: Sequence[EffectSetting]) -> list[dict[str, Any]]:
     return [s.as_dict() for s in settings]
 
 
+#: The keys of one stored effect (:meth:`EffectSetting.as_dict`).
+_ENTRY_KEYS = frozenset({"name", "params", "draws"})
+
+
 def effects_from_json(items: Any, *, where: str = "effects") -> tuple[EffectSetting, ...]:
-    """Inverse of :func:`effects_to_json`, validated against the registry."""
+    """Inverse of :func:`effects_to_json`, validated against the registry.
+
+    Each entry holds ``name`` and optionally ``params`` and ``draws`` (any
+    other key is refused: a misspelt ``"parms"`` would otherwise switch the
+    effect on with its defaults), parameter names are text, and an effect
+    appears once. A key given twice in one JSON object cannot be seen here
+    (the parser keeps the last): the JSON readers of rsolc refuse it
+    (:func:`rsolc.hdf5.parse_json`).
+    """
     if items is None:
         return ()
     if not isinstance(items, Sequence) or isinstance(items, (str, bytes)):
@@ -366,10 +386,21 @@ def effects_from_json(items: Any, *, where: str = "effects") -> tuple[EffectSett
     for item in items:
         if not isinstance(item, Mapping) or not isinstance(item.get("name"), str):
             raise InputError(f"{where}: each effect needs a name, got {item!r}")
+        extra = sorted(map(str, set(item) - _ENTRY_KEYS))
+        if extra:
+            raise InputError(
+                f"{where}: effect {item['name']!r} has unknown key(s) {', '.join(extra)}; "
+                "expected name, params, draws"
+            )
         params = item.get("params", {})
         draws = item.get("draws", {})
         if not isinstance(params, Mapping) or not isinstance(draws, Mapping):
             raise InputError(f"{where}: params and draws of {item['name']!r} must be mappings")
+        for key in (*params, *draws):
+            if not isinstance(key, str):
+                raise InputError(
+                    f"{where}: effect {item['name']!r}: parameter name {key!r} is not text"
+                )
         fixed = {k: v for k, v in params.items() if k not in draws}
         out.append(get_effect(item["name"]).setting(draws, **fixed))
     return check_unique(out)

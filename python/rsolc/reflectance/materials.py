@@ -134,11 +134,31 @@ def load_material_table(path: str | Path) -> MaterialTable:
 
 
 def _aliases(p: Path, raw: Any, names: list[str]) -> tuple[tuple[str, str], ...]:
-    """``[aliases]``: mesh material name = table material name."""
+    """``[aliases]``: mesh material name = table material name.
+
+    An alias names a material of the table directly: its name may not be a
+    material's (it would hide, or with a second alias swap, the table's own
+    materials), and its target must be a material, not another alias (no
+    chains, so no cycles).
+    """
     if not isinstance(raw, dict):
         raise InputError("expected a table of mesh name = material name", path=p, key="aliases")
     out = []
     for mesh_name, target in raw.items():
+        if mesh_name in names:
+            raise InputError(
+                f"{mesh_name!r} is a material of this table, so it cannot also be an "
+                "alias (a mesh that names it gets that material); remove the alias",
+                path=p,
+                key=f"aliases.{mesh_name}",
+            )
+        if isinstance(target, str) and target not in names and target in raw:
+            raise InputError(
+                f"maps to {target!r}, which is another alias, not a material; aliases "
+                f"do not chain: map it to a material (known: {', '.join(names)})",
+                path=p,
+                key=f"aliases.{mesh_name}",
+            )
         if not isinstance(target, str) or target not in names:
             raise InputError(
                 f"maps to {target!r}, which is not a material of this table "
