@@ -52,6 +52,11 @@ def child_env(extra: dict[str, str] | None) -> dict[str, str]:
     return env
 
 
+def command(*args: str | Path) -> list[str]:
+    """The argv of ``rsolc ARGS`` run by this Python (for a Popen of one's own)."""
+    return [sys.executable, "-m", "rsolc_cli.main", *map(str, args)]
+
+
 def run(
     *args: str | Path,
     cwd: Path | None = None,
@@ -63,7 +68,7 @@ def run(
     captured as text, never raising on its exit status (``env`` adds to the
     environment; ``memory_bytes`` caps the child's address space)."""
     return subprocess.run(
-        [sys.executable, "-m", "rsolc_cli.main", *map(str, args)],
+        command(*args),
         capture_output=True,
         text=True,
         check=False,

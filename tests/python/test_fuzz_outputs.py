@@ -19,7 +19,6 @@ import os
 import shutil
 import stat
 import subprocess
-import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +33,7 @@ from rsolc_cli import main as cli_main
 from rsolc_cli.demo import mesh_info
 
 from .conftest import DATA
-from .harness import deadline
+from .harness import command, deadline
 from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
@@ -601,7 +600,7 @@ def test_subprocess_debug_shows_the_traceback(tmp_path: Path) -> None:
 
 def test_subprocess_closed_stdout_is_quiet() -> None:
     with subprocess.Popen(
-        [sys.executable, "-m", "rsolc_cli.main", "simulate", "--help"],
+        command("simulate", "--help"),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     ) as proc:
