@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import click
@@ -17,7 +18,7 @@ from rsolc_cli.options import (
     search_options,
     seed_option,
 )
-from rsolc_cli.outputs import check_outputs, emit_json, readable
+from rsolc_cli.outputs import check_outputs, emit_json, readable, shipped_data, shipped_models
 
 
 @click.group()
@@ -67,7 +68,7 @@ def bench_fit_curve_cmd(
       rsolc bench fit-curve -n 20 --seed 5 --maneuver tumbling --workers 2 --json b.json
       rsolc bench fit-curve -n 200 --seed 5 --scheduler tcp://10.0.0.5:8786 --json -
     """
-    _check_outputs(json_out, plot_out, scheduler, overwrite)
+    _check_outputs(json_out, plot_out, scheduler, overwrite, shipped_models())
     from rsolc.bench.fit_curve import bench_fit_curve
     from rsolc.fit.curve import FORMS
 
@@ -178,7 +179,7 @@ def bench_diagnose_cmd(
       rsolc bench diagnose -n 20 --seed 3 --mesh data/meshes/box_wing.obj --max-sun-altitude -6
       rsolc bench diagnose -n 200 --seed 3 --attitude fit --scheduler tcp://10.0.0.5:8786
     """
-    _check_outputs(json_out, plot_out, scheduler, overwrite)
+    _check_outputs(json_out, plot_out, scheduler, overwrite, (mesh, materials))
     from rsolc.bench.diagnose import bench_diagnose
 
     def say(row: dict[str, object]) -> None:
@@ -240,9 +241,14 @@ def _diagnose_summary(result: dict[str, Any]) -> list[str]:
 
 
 def _check_outputs(
-    json_out: str | None, plot_out: str | None, scheduler: str | None, overwrite: bool
+    json_out: str | None,
+    plot_out: str | None,
+    scheduler: str | None,
+    overwrite: bool,
+    inputs: tuple[str | Path | None, ...],
 ) -> None:
-    """A bench's outputs and scheduler are usable, before any work."""
+    """A bench's outputs (none of ``inputs`` nor the shipped files it simulates
+    from) and scheduler are usable, before any work."""
     from rsolc.fileio import check_distinct_outputs
 
     if json_out != "-":
@@ -251,4 +257,4 @@ def _check_outputs(
         from rsolc_cli.simulate import check_scheduler
 
         check_scheduler(scheduler)
-    check_outputs(json_out, plot=plot_out, overwrite=overwrite)
+    check_outputs(json_out, plot=plot_out, inputs=(*inputs, *shipped_data()), overwrite=overwrite)

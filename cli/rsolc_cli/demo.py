@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import Any
 
 import click
@@ -15,7 +14,14 @@ from rsolc_cli.options import (
     overwrite_option,
     seed_option,
 )
-from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, to_stdout
+from rsolc_cli.outputs import (
+    JsonCommand,
+    check_outputs,
+    emit_json,
+    shipped_data,
+    shipped_models,
+    to_stdout,
+)
 
 
 @click.command(cls=JsonCommand)
@@ -66,17 +72,17 @@ def demo(
       rsolc demo --curves 40 --seed 0 --out out/demo
       rsolc demo --curves 8 --seed 1 --json - | jq .files
     """
-    from rsolc.fileio import check_output_dir
     from rsolc.vocabulary import CLASS_NAMES
 
-    # What the main job writes in --out, always replaced: checked before the work.
+    # What the main job writes in --out, always replaced: checked before the work,
+    # with --json, against the shipped files and model it reads.
     files = ("demo.h5", "dataset.png", "curve_0.ecsv", *(f"curve_{c}.png" for c in CLASS_NAMES))
-    check_output_dir(out_dir, files=files)
-    if json_out is not None and not to_stdout(json_out):
-        from rsolc.fileio import check_distinct_outputs
-
-        check_distinct_outputs(*(Path(out_dir) / name for name in files), json_out)
-    check_outputs(json_out, overwrite=overwrite)
+    check_outputs(
+        json_out,
+        directory=(out_dir, files),
+        inputs=(*shipped_data(), *shipped_models()),
+        overwrite=overwrite,
+    )
     from rsolc.demo import run_demo
 
     say = None if to_stdout(json_out) else (lambda msg: click.echo(msg, err=True))
@@ -135,7 +141,7 @@ def mesh_info(
       rsolc mesh-info data/meshes/range_a_1p5u.obj -m data/materials.toml
       rsolc mesh-info data/meshes/range_a_1p5u.obj --json - | jq .total_area_m2
     """
-    check_outputs(json_out, inputs=(mesh, materials), overwrite=overwrite)
+    check_outputs(json_out, inputs=(mesh, materials, *shipped_data()), overwrite=overwrite)
     from rsolc.paths import DEFAULT_MATERIALS, data_path
     from rsolc.reflectance.satellite import load_satellite
 

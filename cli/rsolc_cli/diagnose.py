@@ -10,6 +10,7 @@ from rsolc_cli.options import baseline_physics_option, maneuver_option, quiet_op
 from rsolc_cli.outputs import emit_json, readable
 from rsolc_cli.recording_front import (
     RecordingArgs,
+    about_recording,
     maneuver_classes,
     read_problem,
     recording_command,
@@ -18,6 +19,7 @@ from rsolc_cli.recording_front import (
 
 if TYPE_CHECKING:
     from rsolc.diagnosis.report import CandidateTrial
+    from rsolc.recordings import Recording
 
 
 @click.command("diagnose")
@@ -58,11 +60,23 @@ def diagnose_cmd(
       rsolc diagnose track.csv --tle sat.tle --site site.toml --maneuver tumbling
       rsolc diagnose curve.ecsv --attitude metadata -q --json - | jq .chi2_dof_after
     """
-    args.check_outputs(plot=plot_out)
+    rec = args.checked_recording(plot=plot_out)
+    with about_recording(args):
+        _diagnose(args, rec, attitude, maneuver, plot_out, quiet)
+
+
+def _diagnose(
+    args: RecordingArgs,
+    rec: Recording,
+    attitude: str,
+    maneuver: str,
+    plot_out: str | None,
+    quiet: bool,
+) -> None:
     from rsolc.diagnosis import diagnose, summary_lines
     from rsolc.recordings import recording_attitude
 
-    rec, problem = read_problem(args)
+    problem = read_problem(args, rec)
     given = recording_attitude(rec.meta) if attitude == "metadata" else (None, None, None)
 
     def say_candidate(entry: CandidateTrial) -> None:

@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import click
 
 from rsolc_cli.options import maneuver_option, physics_option
 from rsolc_cli.outputs import emit_json, readable
 from rsolc_cli.recording_front import (
     RecordingArgs,
+    about_recording,
     maneuver_classes,
     read_problem,
     recording_command,
 )
+
+if TYPE_CHECKING:
+    from rsolc.recordings import Recording
 
 
 @click.command("fit-curve")
@@ -48,13 +54,20 @@ def fit_curve_cmd(
       rsolc fit-curve track.csv --tle sat.tle --site site.toml --maneuver auto
       rsolc fit-curve curve.ecsv --maneuver tumbling --json - | jq .class
     """
-    args.check_outputs(output, plot=plot_out)
+    rec = args.checked_recording(output, plot=plot_out)
+    with about_recording(args):
+        _fit_curve(args, rec, maneuver, output, plot_out)
+
+
+def _fit_curve(
+    args: RecordingArgs, rec: Recording, maneuver: str, output: str | None, plot_out: str | None
+) -> None:
     from rsolc.fit.curve import summary_line
     from rsolc.fit.search import fit_curve
     from rsolc.recordings import write_recording
     from rsolc.recordings.problem import fitted_recording
 
-    rec, problem = read_problem(args)
+    problem = read_problem(args, rec)
     result, best = fit_curve(
         problem, maneuver_classes(maneuver), seed=args.seed, **args.fit_options()
     )

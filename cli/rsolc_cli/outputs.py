@@ -15,7 +15,10 @@ arguments would be missing otherwise: ``rsolc mesh-info --json MESH``) or,
 in a command taking any number of files (classify), when the word names an
 existing file (``rsolc classify --json a.ecsv b.ecsv``): an existing file
 is never taken for the output there. ``--json=PATH`` always names the
-output. Whatever the spelling, an output is never one of the inputs.
+output. Whatever the spelling, an output is never one of the inputs:
+:func:`check_outputs` is every command's one check of its outputs against
+its inputs (their own, the shipped files they fall back on, and the files a
+dataset or recording they read names).
 
 Nothing here imports more than click at module level.
 """
@@ -23,11 +26,14 @@ Nothing here imports more than click at module level.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import click
+
+if TYPE_CHECKING:
+    from rsolc.fileio import InputPath
 
 #: The ``--json`` target that means standard output.
 STDOUT = "-"
@@ -152,18 +158,90 @@ def emit_json(obj: Any, json_out: str | None) -> None:
 def check_outputs(
     *outputs: str | Path | None,
     plot: str | Path | None = None,
-    inputs: Iterable[str | Path | None] = (),
+    inputs: Iterable[InputPath] = (),
     overwrite: bool,
+    directory: tuple[str | Path, Sequence[str]] | None = None,
 ) -> None:
-    """Every output is writable, new (or ``overwrite``), distinct from the others and
-    none of the inputs, before any work; ``plot``'s suffix is one matplotlib
-    writes. None and the ``-`` of ``--json -`` are skipped."""
-    from rsolc.fileio import check_distinct_outputs, check_output, check_plot_suffix
+    """The one output check of every command, before any work.
+
+    Every output is writable, new (or ``overwrite``), distinct from the others
+    and none of ``inputs``: compared by identity (device and inode, through
+    symbolic and hard links; by resolved path for an input that is gone),
+    which ``overwrite`` never overrides. ``plot``'s suffix is one matplotlib
+    writes; ``directory`` is (DIR, NAMES): files the command always replaces
+    in DIR (made if missing), checked the same way. None and the ``-`` of
+    ``--json -`` are skipped; None inputs too.
+    """
+    from rsolc.fileio import (
+        check_distinct_outputs,
+        check_output,
+        check_output_dir,
+        check_plot_suffix,
+    )
 
     inputs = tuple(inputs)
     files = [p for p in (*outputs, plot) if p is not None and str(p) != STDOUT]
+    if directory is not None:
+        folder, names = directory
+        check_output_dir(folder, files=names, inputs=inputs)
+        check_distinct_outputs(*(Path(folder) / name for name in names), *files)
     check_distinct_outputs(*files)
     for path in files:
         check_output(path, overwrite=overwrite, inputs=inputs)
     if plot is not None:
         check_plot_suffix(plot)
+
+
+def shipped_data() -> tuple[Path, ...]:
+    """The shipped files a command reads when not given others (TLE history,
+    site, telescope, mesh and its material library, material table)."""
+    from rsolc import paths
+
+    mesh = paths.data_path(paths.DEFAULT_MESH)
+    return (
+        paths.data_path(paths.DEFAULT_TLE),
+        paths.data_path(paths.DEFAULT_SITE),
+        paths.data_path(paths.DEFAULT_TELESCOPE),
+        paths.data_path(paths.DEFAULT_MATERIALS),
+        mesh,
+        mesh.with_suffix(".mtl"),
+    )
+
+
+def shipped_models() -> tuple[Path, ...]:
+    """The shipped classifiers a command loads when given none, with the files
+    beside each (.json, .npz)."""
+    from rsolc import paths
+
+    out: list[Path] = []
+    for name in (paths.DEFAULT_MODEL, paths.FALLBACK_MODEL):
+        model = paths.model_path(name)
+        out += [model, model.with_name(model.name + ".json"), model.with_name(model.name + ".npz")]
+    return tuple(out)
+
+
+def dataset_inputs(dataset: str | Path) -> tuple[InputPath, ...]:
+    """The files a dataset's attributes name as its inputs (``inputs``: TLE,
+    site, ...); nothing when it cannot be read as one (its reader says why)."""
+    from rsolc.errors import InputError
+    from rsolc.fileio import NamedInput
+    from rsolc.hdf5 import is_hdf5, open_hdf5, parse_json
+
+    if not is_hdf5(dataset):
+        return ()
+
+    def fail(message: str) -> InputError:
+        return InputError(message, path=dataset)
+
+    try:
+        with open_hdf5(dataset) as h:
+            named = parse_json(str(h.attr("inputs", "{}")), fail)
+    except InputError:
+        return ()
+    if not isinstance(named, dict):
+        return ()
+    return tuple(
+        NamedInput(path, f"{dataset}: inputs.{key}")
+        for key, path in named.items()
+        if isinstance(path, str) and path
+    )

@@ -7,7 +7,7 @@ from pathlib import Path
 import click
 
 from rsolc_cli.options import json_option, number, overwrite_option, seed_option, track_options
-from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, to_stdout
+from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, shipped_data, to_stdout
 
 
 @click.group()
@@ -162,7 +162,7 @@ def plot_effect_cmd(
       rsolc plot effect earthshine:albedo=0.3 --index 12 -o earthshine.png
       rsolc plot effect "earth_shadow,twilight_sky" --index 5 --seed 2 --json fx.json
     """
-    check_outputs(json_out, plot=output, overwrite=overwrite)
+    check_outputs(json_out, plot=output, inputs=shipped_data(), overwrite=overwrite)
     from rsolc.dataset.compare import compare_effects
     from rsolc.dataset.draws import SimulationConfig
     from rsolc.dataset.jobs import _load, prepare_job

@@ -4,9 +4,11 @@ the step from the recording to its fit problem."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import click
@@ -19,7 +21,7 @@ from rsolc_cli.options import (
     seed_option,
     track_options,
 )
-from rsolc_cli.outputs import check_outputs
+from rsolc_cli.outputs import check_outputs, shipped_data
 
 if TYPE_CHECKING:
     from rsolc.fit.curve import CurveProblem
@@ -50,15 +52,43 @@ class RecordingArgs:
     json_out: str | None
     overwrite: bool
 
-    def inputs(self) -> tuple[str | None, ...]:
-        """The files read: no output may be one of them."""
-        return (self.recording, self.tle, self.site, self.telescope, self.mesh, self.materials)
-
-    def check_outputs(self, *outputs: str | None, plot: str | None) -> None:
-        """``--json``, the other outputs and the figure, before any work."""
-        check_outputs(
-            self.json_out, *outputs, plot=plot, inputs=self.inputs(), overwrite=self.overwrite
+    def inputs(self) -> tuple[str | Path | None, ...]:
+        """The files read besides those the recording names: the recording, the
+        option files and the shipped ones they stand in for."""
+        return (
+            self.recording,
+            self.tle,
+            self.site,
+            self.telescope,
+            self.mesh,
+            self.materials,
+            *shipped_data(),
         )
+
+    def checked_recording(self, *outputs: str | None, plot: str | None) -> Recording:
+        """The recording, its outputs (``--json``, the others, the figure) checked
+        against every input before any work: against the option files before
+        the recording is read, then against every file its metadata names."""
+        from rsolc.fileio import NamedInput
+        from rsolc.recordings import read_recording
+        from rsolc.recordings.problem import named_files
+
+        # First without the figure's suffix: an input the metadata names is told
+        # as one, not as a figure of the wrong kind.
+        check_outputs(self.json_out, *outputs, plot, inputs=self.inputs(), overwrite=self.overwrite)
+        rec = read_recording(self.recording, track=self.track, channel=self.channel)
+        named = tuple(
+            NamedInput(path, f"{self.recording}: meta.{key}.path")
+            for key, path in named_files(rec.meta)
+        )
+        check_outputs(
+            self.json_out,
+            *outputs,
+            plot=plot,
+            inputs=(*self.inputs(), *named),
+            overwrite=self.overwrite,
+        )
+        return rec
 
     def fit_options(self) -> dict[str, Any]:
         """The search as fit_curve's keywords (``swarms``, ``swarm``)."""
@@ -110,13 +140,25 @@ def warn(text: str) -> None:
     click.echo(f"rsolc: warning: {text}", err=True)
 
 
-def read_problem(args: RecordingArgs) -> tuple[Recording, CurveProblem]:
-    """The recording and its fit problem (warnings on stderr)."""
-    from rsolc.recordings import read_recording
+@contextlib.contextmanager
+def about_recording(args: RecordingArgs) -> Iterator[None]:
+    """An error of the block that names no file of its own names the recording
+    (its metadata's attitude, too few samples, the satellite below the site)."""
+    from rsolc.errors import InputError
+
+    try:
+        yield
+    except InputError as exc:
+        if exc.path is not None:
+            raise
+        raise InputError(exc.message, path=args.recording, key=exc.key) from None
+
+
+def read_problem(args: RecordingArgs, rec: Recording) -> CurveProblem:
+    """The recording's fit problem (warnings on stderr)."""
     from rsolc.recordings.problem import problem_from_recording
 
-    rec = read_recording(args.recording, track=args.track, channel=args.channel)
-    problem = problem_from_recording(
+    return problem_from_recording(
         rec,
         tle=args.tle,
         norad=args.norad,
@@ -127,7 +169,6 @@ def read_problem(args: RecordingArgs) -> tuple[Recording, CurveProblem]:
         effects=args.effects,
         warn=warn,
     )
-    return rec, problem
 
 
 def maneuver_classes(maneuver: str) -> list[str]:

@@ -19,6 +19,7 @@ from rsolc_cli.options import (
     site_option,
     telescope_option,
 )
+from rsolc_cli.outputs import check_outputs, dataset_inputs, shipped_data
 
 if TYPE_CHECKING:
     from rsolc.physics import EffectSetting
@@ -164,10 +165,9 @@ def simulate(
       rsolc simulate -n 200 --classes inactive,tumbling -o small.h5
     """
     from rsolc.dataset.jobs import input_files
-    from rsolc.fileio import check_output
 
     files = input_files(tle=tle, site=site, telescope=telescope, mesh=mesh, materials=materials)
-    check_output(output, overwrite=overwrite, inputs=tuple(files.values()))
+    check_outputs(output, inputs=(*files.values(), *shipped_data()), overwrite=overwrite)
     if scheduler is not None:
         check_scheduler(scheduler)
 
@@ -277,9 +277,8 @@ def export_curve_cmd(dataset: str, index: int, output: str, overwrite: bool) -> 
     Example:
       rsolc export-curve data.h5 --index 7 -o curve7.ecsv
     """
-    from rsolc.fileio import check_output
-
-    check_output(output, overwrite=overwrite, inputs=(dataset,))
+    # The dataset and the files it names (its TLE history is read again).
+    check_outputs(output, inputs=(dataset, *dataset_inputs(dataset)), overwrite=overwrite)
     from rsolc.dataset.store import export_curve
 
     out = export_curve(dataset, index, output, overwrite=overwrite)

@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from rsolc_cli.options import count, number, overwrite_option, quiet_option, seed_option
+from rsolc_cli.outputs import check_outputs
 
 
 @click.command()
@@ -120,10 +121,7 @@ def train(
       rsolc train data.h5 --arch rsolc -o models/rsolc.keras --seed 1
       rsolc train data.h5 --arch counts -o models/counts.keras --seed 1
     """
-    from rsolc.fileio import check_output
-
-    for path in model_files(output):
-        check_output(path, overwrite=overwrite, inputs=(dataset,))
+    check_outputs(*model_files(output), inputs=(dataset,), overwrite=overwrite)
 
     import dataclasses
 
@@ -177,10 +175,8 @@ def export_model_cmd(model: str) -> None:
     Example:
       rsolc export-model models/paper.keras
     """
-    from rsolc.fileio import check_output
-
-    # The weights are derived from MODEL and always replaced; checked first.
-    check_output(model_files(model)[2], overwrite=True, inputs=(model,))
+    # The weights are derived from MODEL (and its .json) and always replaced.
+    check_outputs(model_files(model)[2], inputs=model_files(model)[:2], overwrite=True)
     from rsolc.ml.training import export_model
 
     click.echo(f"wrote {export_model(model)}")

@@ -19,6 +19,7 @@ import stat
 import tempfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
+from typing import TypeAlias
 
 from rsolc.errors import InputError
 
@@ -47,22 +48,78 @@ def _directory_of(path: Path) -> Path:
     return path.parent if str(path.parent) else Path(".")
 
 
-def _same_file(a: Path, b: Path) -> bool:
+def _identity(path: str | os.PathLike[str]) -> tuple[int, int] | None:
+    """Device and inode of what ``path`` names (links followed), None if nothing."""
     try:
-        return os.path.samefile(a, b)
+        st = os.stat(path)
     except (OSError, ValueError):
-        return False
+        return None
+    return st.st_dev, st.st_ino
+
+
+def _resolved(path: str | os.PathLike[str]) -> str | None:
+    try:
+        return os.path.realpath(path)
+    except (OSError, ValueError):
+        return None
+
+
+def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether two paths are one file: the same device and inode when both exist
+    (through symbolic and hard links), else the same path once symbolic links
+    are resolved (a file that is gone, or not written yet, is still that path)."""
+    ia, ib = _identity(a), _identity(b)
+    if ia is not None and ib is not None:
+        return ia == ib
+    ra = _resolved(a)
+    return ra is not None and ra == _resolved(b)
+
+
+class NamedInput:
+    """An input path and what it is, for messages: ``Path(x)`` and ``os.fspath(x)``
+    give the path, ``str(x)`` says ``WHAT PATH`` (``rec.ecsv: meta.site.path /x.toml``)."""
+
+    def __init__(self, path: str | os.PathLike[str], what: str) -> None:
+        self.path = os.fspath(path)
+        self.what = what
+
+    def __fspath__(self) -> str:
+        return self.path
+
+    def __str__(self) -> str:
+        return f"{self.what} {self.path}"
+
+    def __repr__(self) -> str:
+        return f"NamedInput({self.path!r}, {self.what!r})"
+
+
+#: An input of a command, as the output checks take it.
+InputPath: TypeAlias = "str | os.PathLike[str] | None"
 
 
 def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc) or type(exc).__name__
 
 
-def _check_target(target: Path, overwrite: bool, inputs: Iterable[str | Path | None]) -> None:
+def check_not_input(target: str | Path, inputs: Iterable[InputPath]) -> None:
+    """Refuse an output that is one of ``inputs`` (:func:`same_file`: hard and
+    symbolic links included, and inputs that are gone); None entries are skipped.
+    No flag overrides this."""
+    for source in inputs:
+        if source is not None and same_file(target, source):
+            named = "" if str(source) == str(target) else f" ({source})"
+            raise InputError(
+                f"output is also an input of this command{named}; choose another output",
+                path=target,
+            )
+
+
+def _check_target(target: Path, overwrite: bool, inputs: Iterable[InputPath]) -> None:
     """Refuse a non-regular target, one of the inputs, or (without overwrite) an existing one."""
     try:
         st = target.stat()
     except FileNotFoundError:
+        check_not_input(target, inputs)  # an input that is gone is still not an output
         return
     except NotADirectoryError:
         raise InputError(
@@ -74,13 +131,7 @@ def _check_target(target: Path, overwrite: bool, inputs: Iterable[str | Path | N
         raise InputError(
             f"output is {_kind(st.st_mode)}, not a regular file; it is not replaced", path=target
         )
-    for source in inputs:
-        if source is not None and _same_file(target, Path(source)):
-            named = "" if str(source) == str(target) else f" ({source})"
-            raise InputError(
-                f"output is also an input of this command{named}; choose another output",
-                path=target,
-            )
+    check_not_input(target, inputs)
     if not overwrite:
         raise InputError("output exists; pass --overwrite to replace it", path=target)
 
@@ -110,7 +161,7 @@ def check_output(
     path: str | Path,
     *,
     overwrite: bool,
-    inputs: Iterable[str | Path | None] = (),
+    inputs: Iterable[InputPath] = (),
     probe: bool = True,
 ) -> None:
     """Refuse an output that must not be written, before any work.
@@ -122,8 +173,9 @@ def check_output(
     overwrite : bool
         Whether an existing (regular) ``path`` may be replaced.
     inputs : iterable of path or None
-        The command's own inputs; ``path`` must be none of them (same file,
-        hard links and symbolic links included). None entries are skipped.
+        The command's own inputs; ``path`` must be none of them, whatever
+        ``overwrite`` says (:func:`same_file`: hard links and symbolic links
+        included, and an input that is gone). None entries are skipped.
     probe : bool
         Create and remove a temporary file in the directory, which catches
         read-only mounts, ``/proc`` and the like that permission bits miss.
@@ -142,7 +194,9 @@ def check_output(
     _check_directory(_directory_of(target), probe=probe)
 
 
-def check_output_dir(path: str | Path, *, files: Iterable[str] = ()) -> None:
+def check_output_dir(
+    path: str | Path, *, files: Iterable[str] = (), inputs: Iterable[InputPath] = ()
+) -> None:
     """Refuse an output directory that cannot take the files a command writes there.
 
     Parameters
@@ -151,7 +205,9 @@ def check_output_dir(path: str | Path, *, files: Iterable[str] = ()) -> None:
         A directory that exists or will be made (with its parents).
     files : iterable of str
         Names of the files the command writes in it, always replaced; each
-        must be a regular file or missing.
+        must be a regular file or missing, and none of ``inputs``.
+    inputs : iterable of path or None
+        The command's own inputs (as :func:`check_output`).
 
     Raises
     ------
@@ -166,28 +222,31 @@ def check_output_dir(path: str | Path, *, files: Iterable[str] = ()) -> None:
     while not base.exists() and base != base.parent:
         base = base.parent
     _check_directory(base, probe=True)
-    if base == directory:
-        for name in files:
-            check_output(directory / name, overwrite=True, probe=False)
+    inputs = tuple(inputs)
+    for name in files:
+        if base == directory:
+            check_output(directory / name, overwrite=True, inputs=inputs, probe=False)
+        else:  # not made yet: nothing there, but a link could name an input
+            check_not_input(directory / name, inputs)
 
 
 def check_new_output(
-    path: str | Path, overwrite: bool, *, inputs: Iterable[str | Path | None] = ()
+    path: str | Path, overwrite: bool, *, inputs: Iterable[InputPath] = ()
 ) -> None:
     """:func:`check_output` under its first name (``overwrite`` positional)."""
     check_output(path, overwrite=overwrite, inputs=inputs)
 
 
 def check_distinct_outputs(*paths: str | Path | None) -> None:
-    """Refuse two outputs of one command that name the same file."""
-    seen: dict[str, str] = {}
+    """Refuse two outputs of one command that name the same file (:func:`same_file`)."""
+    seen: list[str | Path] = []
     for p in paths:
         if p is None:
             continue
-        key = os.path.realpath(p)
-        if key in seen:
-            raise InputError(f"the same file is given for two outputs ({seen[key]})", path=p)
-        seen[key] = str(p)
+        for earlier in seen:
+            if same_file(p, earlier):
+                raise InputError(f"the same file is given for two outputs ({earlier})", path=p)
+        seen.append(p)
 
 
 def check_plot_suffix(path: str | Path) -> None:

@@ -324,9 +324,9 @@ def select_object(tles: Sequence[Tle], norad_id: int | None = None) -> list[Tle]
     if not tles:
         raise InputError("no TLE sets given")
     ids = sorted({t.norad_id for t in tles})
+    shown = ", ".join(map(str, ids[:5])) + (", ..." if len(ids) > 5 else "")
     if norad_id is None:
         if len(ids) > 1:
-            shown = ", ".join(map(str, ids[:5])) + (", ..." if len(ids) > 5 else "")
             raise InputError(
                 f"the TLE sets hold {len(ids)} objects ({shown}); choose one catalogue number",
                 path=source,
@@ -334,7 +334,10 @@ def select_object(tles: Sequence[Tle], norad_id: int | None = None) -> list[Tle]
         return list(tles)
     chosen = [t for t in tles if t.norad_id == norad_id]
     if not chosen:
-        raise InputError(f"no TLE sets for catalogue number {norad_id}", path=source)
+        held = f"{len(ids)} objects: {shown}" if len(ids) > 1 else f"only {shown}"
+        raise InputError(
+            f"no TLE sets for catalogue number {norad_id}; the sets hold {held}", path=source
+        )
     return chosen
 
 
