@@ -8,12 +8,14 @@ from typing import Any
 import click
 
 from rsolc_cli.options import json_option, overwrite_option, track_options
-from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, to_stdout
+from rsolc_cli.outputs import JsonCommand, check_outputs, emit_json, shipped_models, to_stdout
 from rsolc_cli.train import model_files
 
 
 @click.command(cls=JsonCommand)
-@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+# No check here (exists, dir_okay, readable): click would end the whole batch
+# on one bad argument; the reader refuses each bad file on its own line.
+@click.argument("files", nargs=-1, required=True, type=click.Path(readable=False))
 @click.option(
     "--model",
     "-m",
@@ -44,9 +46,11 @@ def classify(
     probabilities averaged. A recording unlike the training curves is
     classified but flagged, with the reason.
 
-    A file that cannot be read is reported on its own line (in the JSON as
-    {"file", "error"}, and not on stderr with --json -) and the others are
-    still classified; the exit status is then 2.
+    Each file is judged alone: one that cannot be read (missing, a
+    directory, a FIFO, unreadable, too large, or refused by the checks) is
+    reported on its own line (in the JSON as {"file", "error"}, and not on
+    stderr with --json -) and the others are still classified; the exit
+    status is then 2.
 
     \b
     Example:
@@ -56,7 +60,7 @@ def classify(
     """
     check_outputs(
         json_out,
-        inputs=(*files, *(model_files(model) if model is not None else ())),
+        inputs=(*files, *(model_files(model) if model is not None else shipped_models())),
         overwrite=overwrite,
     )
     from rsolc.ml.classifier import candidate_classifiers
@@ -139,6 +143,8 @@ def _classified(f: str, rec: Any, clf: Any) -> dict[str, Any]:
     row.update(result)
     row["unlike_training"] = bool(found)
     row["flags"] = found
+    if rec.meta.get("duplicate_rows"):
+        row["duplicate_rows"] = int(rec.meta["duplicate_rows"])
     return row
 
 
@@ -159,3 +165,9 @@ def _print_classified(rows: list[dict[str, Any]], names: tuple[str, ...]) -> Non
         )
         for fl in r["flags"]:
             click.echo(f"{'':<{width}}   ! unlike the training data: {fl['flag']}: {fl['reason']}")
+        if r.get("duplicate_rows"):
+            n = r["duplicate_rows"]
+            click.echo(
+                f"{'':<{width}}   note: {n} repeated row{'s' if n > 1 else ''} dropped "
+                "(one camera, one epoch, the same magnitude)"
+            )

@@ -695,3 +695,27 @@ def test_norad_absent_from_the_given_tle_names_the_file_and_its_objects(
     one_line(refused(rec, "--tle", many), many, "choose one catalogue number with --norad")
     # The recording's own TLE is of one object: another --norad is refused.
     one_line(refused(rec, "--norad", "12345"), rec, "meta.tle", "36508")
+
+
+@pytest.mark.parametrize("model", shipped_models(), ids=lambda p: p.name)
+def test_classify_never_writes_over_the_shipped_model_it_loads(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, model: Path
+) -> None:
+    """Without --model classify loads the shipped networks: they are its inputs
+    too, through a symbolic link as well, whatever --overwrite says."""
+    if not model.exists():
+        pytest.skip(f"{model.name} is not shipped")
+    before = digest(model)
+    backup = tmp_path / "backup"
+    shutil.copy2(model, backup)  # a failure here must not leave the repository damaged
+    link = tmp_path / "out.json"
+    link.symlink_to(model)
+    sample_ecsv = data_path("samples/sample_0.ecsv")
+    try:
+        for target in (model, link):
+            res = call(capsys, "classify", sample_ecsv, f"--json={target}", "--overwrite")
+            one_line(res, "input")
+        assert digest(model) == before
+    finally:
+        if digest(model) != before:
+            shutil.copy2(backup, model)

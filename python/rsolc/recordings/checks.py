@@ -1,8 +1,10 @@
 """The checks every recording passes, whatever its format: finite, bounded,
-strictly increasing times; counts that are not infinite nor beyond any
-detector, and enough of them. Each failure is an
+strictly increasing times; counts within their physical range (not negative,
+not infinite, not beyond any detector), and enough of them; every other
+column within its physical range (rsolc.recordings.layout.value_range), so
+that no value can overflow what is computed from it. Each failure is an
 :class:`~rsolc.errors.InputError` naming the file and, where there is one,
-the sample's line.
+the sample's line (and the cell's column, where the format gives it).
 """
 
 from __future__ import annotations
@@ -13,11 +15,11 @@ from pathlib import Path
 import numpy as np
 
 from rsolc.errors import InputError
-from rsolc.recordings.layout import F64, MAX_TIME_S
+from rsolc.recordings.layout import F64, MAX_COUNTS, MAX_TIME_S, value_range
 from rsolc.recordings.model import Recording
 
-#: Largest magnitude of a count accepted (a 32-bit ADC gives at most 4.3e9).
-MAX_COUNTS = 1e15
+#: Where a cell is: (column name, sample index) to its 1-based character column.
+CellColumn = Callable[[str, int], int | None]
 
 
 def line_lookup(numbers: list[int]) -> Callable[[int], int | None]:
@@ -31,9 +33,14 @@ def check_recording(
     min_samples: int,
     line_of: Callable[[int], int | None],
     time_text: Callable[[int], str] | None,
+    cell_column: CellColumn | None = None,
+    *,
+    series: bool = True,
 ) -> None:
     """The checks every recording passes, whatever its format (``time_text``:
-    a sample's time as written; default its seconds)."""
+    a sample's time as written, default its seconds; ``cell_column``: where a
+    cell is on its line, default unknown; ``series=False``: the series were
+    checked cell by cell as they were read, as an MMT track's are)."""
     if time_text is None:
 
         def time_text(i: int) -> str:
@@ -42,7 +49,33 @@ def check_recording(
     if rec.time_s.size == 0:
         raise InputError("no samples", path=path)
     _check_times(rec.time_s, path, line_of, time_text)
-    _check_counts(rec, path, min_samples, line_of)
+    column_of = cell_column or (lambda name, i: None)
+    check_values("counts", rec.counts, path, line_of, column_of)
+    for name, values in rec.series.items() if series else ():
+        check_values(name, values, path, line_of, column_of)
+    _check_counts(rec, path, min_samples)
+
+
+def check_values(
+    name: str,
+    values: F64,
+    path: Path,
+    line_of: Callable[[int], int | None],
+    column_of: CellColumn,
+    text_of: Callable[[int], str] | None = None,
+) -> None:
+    """Refuse the first of ``values`` (column ``name``) outside its physical
+    range, naming its line and column (``text_of``: a value as written)."""
+    rng = value_range(name)
+    bad = np.flatnonzero(rng.outside(values))
+    if bad.size:
+        i = int(bad[0])
+        raise InputError(
+            rng.problem(name, float(values[i]), None if text_of is None else text_of(i)),
+            path=path,
+            line=line_of(i),
+            column=column_of(name, i),
+        )
 
 
 def _check_times(
@@ -80,23 +113,8 @@ def _check_times(
             raise InputError(what, path=path, line=line_of(i))
 
 
-def _check_counts(
-    rec: Recording, path: Path, min_samples: int, line_of: Callable[[int], int | None]
-) -> None:
+def _check_counts(rec: Recording, path: Path, min_samples: int) -> None:
     counts = rec.counts
-    bad = np.flatnonzero(np.isinf(counts))
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(f"counts are infinite ({counts[i]})", path=path, line=line_of(i))
-    with np.errstate(invalid="ignore"):
-        bad = np.flatnonzero(np.abs(counts) > MAX_COUNTS)
-    if bad.size:
-        i = int(bad[0])
-        raise InputError(
-            f"counts of {counts[i]:.6g} are beyond {MAX_COUNTS:g} (no detector gives them)",
-            path=path,
-            line=line_of(i),
-        )
     n_good = int(np.isfinite(counts).sum())
     if n_good == 0:
         raise InputError(f"counts are all NaN or empty ({counts.size} samples)", path=path)
@@ -106,4 +124,4 @@ def _check_counts(
         )
 
 
-__all__ = ["MAX_COUNTS", "check_recording", "line_lookup"]
+__all__ = ["MAX_COUNTS", "CellColumn", "check_recording", "check_values", "line_lookup"]

@@ -13,7 +13,8 @@ module is cheap.
 from __future__ import annotations
 
 import csv
-from collections.abc import Mapping
+import math
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +28,7 @@ from rsolc.reading import MAX_DEPTH, printable
 from rsolc.recordings.layout import (
     AXIS_COLUMNS,
     F64,
+    MAX_TIME_S,
     RECORDING_VERSION,
     column_unit,
     plain_value,
@@ -141,11 +143,12 @@ def write_recording(
 # --------------------------------------------------------------------------- reading
 
 
-def ecsv_data_lines(text: str) -> list[int]:
-    """1-based line numbers of an ECSV's data rows (after the column-name line)."""
+def ecsv_data_lines(text: str | list[str]) -> list[int]:
+    """1-based line numbers of an ECSV's data rows (after the column-name line);
+    ``text``: the file's text or its lines."""
     numbers: list[int] = []
     seen_names = False
-    for number, line in enumerate(text.splitlines(), start=1):
+    for number, line in enumerate(text.splitlines() if isinstance(text, str) else text, start=1):
         stripped = line.strip()
         if not stripped or stripped.startswith("#"):
             continue
@@ -154,6 +157,94 @@ def ecsv_data_lines(text: str) -> list[int]:
             continue
         numbers.append(number)
     return numbers
+
+
+def _ecsv_fields(line: str) -> list[tuple[str, int]]:
+    """An ECSV row's space-separated fields (double quotes group, ``""`` is a
+    quote) with their 1-based character column."""
+    out: list[tuple[str, int]] = []
+    i, n = 0, len(line)
+    while i < n:
+        if line[i] in " \t":
+            i += 1
+            continue
+        start = i
+        if line[i] == '"':
+            i += 1
+            while i < n:
+                if line[i] == '"':
+                    if i + 1 < n and line[i + 1] == '"':
+                        i += 2
+                        continue
+                    i += 1
+                    break
+                i += 1
+        while i < n and line[i] not in " \t":
+            i += 1
+        field = line[start:i]
+        if len(field) >= 2 and field[0] == field[-1] == '"':
+            field = field[1:-1].replace('""', '"')
+        out.append((field, start + 1))
+    return out
+
+
+def _names_row(rows: list[str]) -> int | None:
+    """The index of an ECSV's column-name row (the first not blank nor ``#``)."""
+    return next(
+        (i for i, ln in enumerate(rows) if ln.strip() and not ln.lstrip().startswith("#")), None
+    )
+
+
+def ecsv_cell_column(rows: list[str], data_lines: list[int]) -> Callable[[str, int], int | None]:
+    """(column name, sample index) to the cell's 1-based character column in
+    the ECSV ``rows`` (``data_lines``: each sample's line); None if unknown."""
+    at = _names_row(rows)
+    names = [] if at is None else [name for name, _ in _ecsv_fields(rows[at])]
+    index = {name: k for k, name in enumerate(names)}
+
+    def column(name: str, i: int) -> int | None:
+        if name not in index or not 0 <= i < len(data_lines):
+            return None
+        fields = _ecsv_fields(rows[data_lines[i] - 1])
+        return fields[index[name]][1] if len(fields) == len(names) else None
+
+    return column
+
+
+def _check_names(rows: list[str], path: Path) -> None:
+    """Refuse a column name that appears twice (astropy would rename it)."""
+    at = _names_row(rows)
+    if at is None:
+        return
+    seen: set[str] = set()
+    for name, column in _ecsv_fields(rows[at]):
+        if name in seen:
+            raise InputError(
+                f"column {printable(name)!r} appears twice in the header",
+                path=path,
+                line=at + 1,
+                column=column,
+            )
+        seen.add(name)
+
+
+def _check_t0(meta: Mapping[str, Any], path: Path) -> None:
+    """``t0_unix``, where given, is a UNIX time within MAX_TIME_S."""
+    t0 = meta.get("t0_unix")
+    if t0 is None:
+        return
+    if isinstance(t0, bool) or not isinstance(t0, (int, float)):
+        raise InputError(
+            "meta t0_unix: expected the UNIX time of the first sample (seconds), "
+            f"got {printable(repr(t0))[:40]}",
+            path=path,
+        )
+    if not (math.isfinite(t0) and abs(t0) <= MAX_TIME_S):
+        raise InputError(
+            f"meta t0_unix: {float(t0):.6g} s is not finite or beyond {MAX_TIME_S:g} s "
+            "(about 300 years)",
+            path=path,
+        )
 
 
 def _ecsv_header(rows: list[str], path: Path) -> tuple[str, list[int]]:
@@ -256,10 +347,13 @@ _ECSV_ERRORS = (
 )
 
 
-def read_ecsv(path: Path, text: str) -> tuple[dict[str, F64], dict[str, Any], dict[str, str]]:
+def read_ecsv(
+    path: Path, text: str, rows: list[str] | None = None
+) -> tuple[dict[str, F64], dict[str, Any], dict[str, str]]:
     """The numeric columns (float64, masked cells NaN; ``time_s`` and ``counts``
     among them), the metadata and the column units of an ECSV recording
-    (``text``: the file's text); any problem is an InputError naming ``path``."""
+    (``text``: the file's text; ``rows``: its lines, if the caller has them);
+    any problem is an InputError naming ``path``."""
     import warnings
 
     from astropy.table import Table  # type: ignore[import-untyped,unused-ignore]
@@ -270,8 +364,9 @@ def read_ecsv(path: Path, text: str) -> tuple[dict[str, F64], dict[str, Any], di
 
     # One split for the check and for astropy, so both see the same lines
     # (and a list: a string without a line break would be taken for a file name).
-    rows = text.splitlines()
+    rows = text.splitlines() if rows is None else rows
     _check_ecsv_header(rows, path)
+    _check_names(rows, path)
     try:
         with warnings.catch_warnings():
             # Astropy's warnings about the file (a datatype ECSV does not
@@ -281,7 +376,11 @@ def read_ecsv(path: Path, text: str) -> tuple[dict[str, F64], dict[str, Any], di
             warnings.simplefilter("ignore", UnitsWarning)
             table = Table.read(rows, format="ascii.ecsv")
     except _ECSV_ERRORS as exc:
-        raise InputError(f"not a readable ECSV table: {printable(str(exc))}", path=path) from None
+        message = printable(str(exc))
+        line, column = _failed_cell(rows, message)
+        raise InputError(
+            f"not a readable ECSV table: {message}", path=path, line=line, column=column
+        ) from None
     names = list(table.colnames)
     missing = [c for c in ("time_s", "counts") if c not in names]
     if missing:
@@ -290,6 +389,7 @@ def read_ecsv(path: Path, text: str) -> tuple[dict[str, F64], dict[str, Any], di
             path=path,
         )
     meta = _plain_loaded(dict(table.meta))
+    _check_t0(meta, path)
     version = meta.get("rsolc_recording_version", RECORDING_VERSION)
     if isinstance(version, int) and version > RECORDING_VERSION:
         raise InputError(
@@ -313,6 +413,38 @@ def read_ecsv(path: Path, text: str) -> tuple[dict[str, F64], dict[str, Any], di
     return columns, meta, units
 
 
+def _failed_cell(rows: list[str], message: str) -> tuple[int | None, int | None]:
+    """Where astropy's ``column 'NAME' failed to convert: ...`` is: the line and
+    character column of the first cell of NAME that is not an integer (or, for a
+    float column, a number); (None, None) if unknown."""
+    import re
+
+    found = re.match(r"column '([^']*)' failed to convert", message)
+    at = _names_row(rows)
+    if found is None or at is None:
+        return None, None
+    names = [name for name, _ in _ecsv_fields(rows[at])]
+    if found.group(1) not in names:
+        return None, None
+    k = names.index(found.group(1))
+    parse: Any = int if "int()" in message or "C long" in message else float
+    for number in range(at + 1, len(rows)):
+        text = rows[number].strip()
+        if not text or text.startswith("#"):
+            continue
+        fields = _ecsv_fields(rows[number])
+        if len(fields) != len(names):
+            return number + 1, None
+        cell, column = fields[k]
+        try:
+            value = parse(cell)
+        except ValueError:
+            return number + 1, column
+        if parse is int and not -(2**63) <= value < 2**63:
+            return number + 1, column
+    return None, None
+
+
 def _plain_loaded(value: Any) -> Any:
     """YAML-loaded metadata as plain dicts and lists (astropy gives OrderedDicts)."""
     if isinstance(value, Mapping):
@@ -322,4 +454,10 @@ def _plain_loaded(value: Any) -> Any:
     return value
 
 
-__all__ = ["MAX_ECSV_HEADER", "ecsv_data_lines", "read_ecsv", "write_recording"]
+__all__ = [
+    "MAX_ECSV_HEADER",
+    "ecsv_cell_column",
+    "ecsv_data_lines",
+    "read_ecsv",
+    "write_recording",
+]

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from rsolc.errors import InputError
-from rsolc.recordings.layout import F64, MAX_TIME_S, quoted_columns
+from rsolc.recordings.layout import F64, MAX_TIME_S, quoted_columns, value_range
 from rsolc.recordings.model import Recording
 from rsolc.recordings.photometry import (
     MAG_ZERO_POINT,
@@ -52,7 +52,8 @@ def _fields(text: str) -> list[tuple[str, int]]:
 
 
 def header_names(path: Path, lines: list[str]) -> tuple[int, list[str]]:
-    """The index of a CSV's header line (the first not blank nor a comment) and its names."""
+    """The index of a CSV's header line (the first not blank nor a comment) and its
+    names; a name that appears twice (empty names aside) is an error."""
     header_at = next(
         (i for i, ln in enumerate(lines) if ln.strip() and not ln.lstrip().startswith("#")),
         None,
@@ -63,12 +64,24 @@ def header_names(path: Path, lines: list[str]) -> tuple[int, list[str]]:
             "an ECSV starting with '# %ECSV' or an MMT track",
             path=path,
         )
-    return header_at, [name for name, _ in _fields(lines[header_at])]
+    fields = _fields(lines[header_at])
+    seen: set[str] = set()
+    for name, column in fields:
+        if name in seen:
+            raise InputError(
+                f"column {name!r} appears twice in the header",
+                path=path,
+                line=header_at + 1,
+                column=column,
+            )
+        if name:
+            seen.add(name)
+    return header_at, [name for name, _ in fields]
 
 
 def _csv_header(path: Path, lines: list[str]) -> tuple[int, list[str]]:
     """The index of the header line and its column names, which must hold
-    ``time`` and one brightness column (``counts`` or ``mag``), each once."""
+    ``time`` and one brightness column (``counts`` or ``mag``); no name twice."""
     header_at, names = header_names(path, lines)
     header_line = header_at + 1
     missing = [c for c in ("time",) if c not in names]
@@ -82,11 +95,6 @@ def _csv_header(path: Path, lines: list[str]) -> tuple[int, list[str]]:
             path=path,
             line=header_line,
         )
-    for c in ("time", *BRIGHTNESS_COLUMNS, *OPTIONAL_CSV_COLUMNS):
-        if names.count(c) > 1:
-            raise InputError(
-                f"column {c!r} appears twice in the header", path=path, line=header_line
-            )
     return header_at, names
 
 
@@ -100,6 +108,9 @@ def read_csv(
     bright = "counts" if "counts" in names else "mag"
     wanted = [bright, *(c for c in OPTIONAL_CSV_COLUMNS if c in names)]
     raw_times, values, numbers = _csv_rows(path, lines, header_at, names, wanted)
+    for c in wanted:
+        if c != "mag":  # parse_magnitude checked those
+            _check_range(path, lines, numbers, names.index(c), c, values[c])
     time_s, t0_unix = _parse_times(raw_times, numbers, path, names.index("time"), lines)
     meta: dict[str, Any] = {}
     if t0_unix is not None:
@@ -109,6 +120,29 @@ def read_csv(
         time_s=time_s, counts=counts, series=series, meta=meta, source=path, units=units
     )
     return rec, numbers, raw_times
+
+
+#: The range a plain CSV's column is checked against (by its series' name).
+_RANGE_OF = {"mag_err": "magnitude_err"}
+
+
+def _check_range(
+    path: Path, lines: list[str], numbers: list[int], index: int, name: str, values: list[float]
+) -> None:
+    """Refuse the first value of column ``name`` outside its physical range
+    (rsolc.recordings.layout.value_range), naming its line and column."""
+    rng = value_range(_RANGE_OF.get(name, name))
+    arr = np.asarray(values, dtype=np.float64)
+    bad = np.flatnonzero(rng.outside(arr))
+    if bad.size:
+        i = int(bad[0])
+        raw, column = _fields(lines[numbers[i] - 1])[index]
+        raise InputError(
+            rng.problem(name, float(arr[i]), raw),
+            path=path,
+            line=numbers[i],
+            column=column,
+        )
 
 
 def csv_data_rows(

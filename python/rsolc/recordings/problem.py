@@ -363,13 +363,15 @@ def fitted_recording(
     problem: CurveProblem, result: FitResult, source_meta: dict[str, Any], report: dict[str, Any]
 ) -> tuple[dict[str, F64], dict[str, Any]]:
     """Series and metadata of the best-fit expected curve as a recording: counts
-    = the model (float DN), ``sigma_dn``, ``residual_sigma`` (recording − model)/σ;
+    = the model (float DN, at least 0), ``sigma_dn``, ``residual_sigma`` (recording − model)/σ;
     metadata: the recording's geometry inputs, and the fit (``fit``) with the
     fitted maneuver, axis and orientation under the keys recordings use."""
     model, sigma = best_model(problem, result)
     series = {
         "time_s": problem.data.time_s,
-        "counts": model,
+        # The expected recorded count: g μ − ½ clamped at the ADC's 0 (where the
+        # signal is below half a count the floored draw is 0, never negative).
+        "counts": np.maximum(model, 0.0),
         "sigma_dn": sigma,
         "residual_sigma": (problem.data.counts - model) / sigma,
     }

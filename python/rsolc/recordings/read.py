@@ -8,17 +8,24 @@ the line.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from rsolc.errors import InputError
 from rsolc.reading import LIMITS, read_text
 from rsolc.recordings.checks import check_recording, line_lookup
-from rsolc.recordings.ecsv import ecsv_data_lines, read_ecsv
+from rsolc.recordings.ecsv import ecsv_cell_column, ecsv_data_lines, read_ecsv
 from rsolc.recordings.layout import AXIS_COLUMNS
 from rsolc.recordings.merge import track_recordings
 from rsolc.recordings.model import Recording, TrackError
 from rsolc.recordings.plain_csv import header_names, read_csv
-from rsolc.recordings.tracks import is_cara_csv, is_mmt_native, read_cara_csv, read_mmt_native
+from rsolc.recordings.tracks import (
+    TrackRows,
+    is_cara_csv,
+    is_mmt_native,
+    read_cara_csv,
+    read_mmt_native,
+)
 
 
 def read_recording(
@@ -59,10 +66,14 @@ def read_recording(
     Raises
     ------
     InputError
-        A missing file or column, a value that is not a number (line and
-        column), times not strictly increasing (the line), counts all NaN,
-        fewer than ``min_samples`` samples with counts, several tracks and
-        no ``track``.
+        A missing or unreadable file (not a regular file, over the size
+        limit), a missing column or one named twice, a value that is not a
+        number or is outside its column's physical range (negative counts, an
+        elevation beyond 90 deg, ...: rsolc.recordings.layout.value_range;
+        line and column), times not strictly increasing (the line), counts
+        all NaN, fewer than ``min_samples`` samples with counts, an MMT
+        camera with two magnitudes at one epoch, several tracks and no
+        ``track``.
     """
     results = read_tracks(path, min_samples=min_samples, track=track, channel=channel)
     if len(results) > 1:
@@ -93,17 +104,31 @@ def read_tracks(
     that fails the checks every recording passes is returned as its error
     (so the other tracks can still be used).
     """
+    if not str(path):
+        raise InputError("the recording's path is empty")
     p = Path(path)
-    if not p.exists():
-        raise InputError("recording not found", path=p)
+    try:
+        os.stat(p)
+    except FileNotFoundError:
+        raise InputError("recording not found", path=p) from None
+    except (OSError, ValueError):
+        pass  # read_text says what is wrong
     text = read_text(p, LIMITS["recording"], what="recording", bom=True)
+    rows = text.splitlines()
     if text.lstrip().startswith("# %ECSV"):
         _no_tracks(p, track, channel)
-        rec = _ecsv_recording(p, text)
-        check_recording(rec, p, min_samples, line_lookup(ecsv_data_lines(text)), None)
+        rec = _ecsv_recording(p, text, rows)
+        data_lines = ecsv_data_lines(rows)
+        check_recording(
+            rec,
+            p,
+            min_samples,
+            line_lookup(data_lines),
+            None,
+            ecsv_cell_column(rows, data_lines),
+        )
         return [rec]
     tracks = None
-    rows = text.splitlines()
     if is_mmt_native(text):
         tracks = read_mmt_native(p, text)
     else:
@@ -121,21 +146,41 @@ def read_tracks(
             lambda i: repr(raw_times[i]),
         )
         return [rec]
+    return _track_results(p, tracks, min_samples, track, channel)
+
+
+def _track_results(
+    path: Path,
+    tracks: list[TrackRows],
+    min_samples: int,
+    track: str | None,
+    channel: int | None,
+) -> list[Recording | InputError]:
+    """Each track's recording, checked, or its error; with one track (or
+    ``track`` chosen) the error is raised, without the track's name."""
     out: list[Recording | InputError] = []
-    for rec, numbers in track_recordings(p, tracks, track=track, channel=channel):
+    alone = len(tracks) == 1 or track is not None
+    for got in track_recordings(path, tracks, track=track, channel=channel):
+        if isinstance(got, TrackError):  # refused while merging its channels
+            if alone:
+                raise InputError(got.message, path=got.path, line=got.line, column=got.column)
+            out.append(got)
+            continue
+        rec, numbers = got
         try:
-            check_recording(rec, p, min_samples, line_lookup(numbers), None)
+            # Each cell was checked as read (tracks.py); the series are means of them.
+            check_recording(rec, path, min_samples, line_lookup(numbers), None, series=False)
             out.append(rec)
         except InputError as exc:
-            if len(tracks) == 1 or track is not None:
+            if alone:
                 raise
             out.append(TrackError.of(exc, str(rec.meta["track"])))
     return out
 
 
-def _ecsv_recording(path: Path, text: str) -> Recording:
+def _ecsv_recording(path: Path, text: str, rows: list[str]) -> Recording:
     """The recording an ECSV holds: its numeric columns, metadata and units."""
-    columns, meta, units = read_ecsv(path, text)
+    columns, meta, units = read_ecsv(path, text, rows)
     return Recording(
         time_s=columns["time_s"],
         counts=columns["counts"],

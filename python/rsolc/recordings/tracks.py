@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from rsolc.errors import InputError
+from rsolc.recordings.layout import value_range
 from rsolc.recordings.photometry import parse_magnitude
 from rsolc.recordings.plain_csv import csv_data_rows
 from rsolc.recordings.utc import parse_utc
@@ -38,6 +39,9 @@ MMT_COLUMNS = (
     "Channel",
     "Track",
 )
+#: Most tracks (track and filter) one file may hold (a 32 MiB CARA table of
+#: real 10 Hz tracks holds a few hundred).
+MAX_TRACKS = 10_000
 #: Columns a CARA-derived MMT CSV must have.
 CARA_COLUMNS = (
     "date_utc",
@@ -66,30 +70,42 @@ class TrackRows:
     meta: dict[str, Any] = field(default_factory=dict)
 
 
-def _number(text: str, name: str, path: Path, line: int, column: int) -> float:
+def _number(text: str, name: str, path: Path, line: int, column: int, series: str) -> float:
+    """A number (empty or ``nan``: a gap) within the physical range of ``series``."""
     try:
-        return float(text) if text and text.lower() != "nan" else math.nan
+        value = float(text) if text and text.lower() != "nan" else math.nan
     except ValueError:
         raise InputError(
             f"{name}: expected a number, got {text!r}", path=path, line=line, column=column
         ) from None
+    rng = value_range(series)
+    if not rng.accepts(value):
+        raise InputError(rng.problem(name, value, text), path=path, line=line, column=column)
+    return value
 
 
 def _integer(text: str, name: str, path: Path, line: int, column: int) -> int:
+    """A camera number, 0 to 9999."""
     try:
-        return int(text)
+        value = int(text) if len(text) <= 20 else None
     except ValueError:
+        value = None
+    if value is None:
         raise InputError(
-            f"{name}: expected an integer, got {text!r}", path=path, line=line, column=column
-        ) from None
+            f"{name}: expected an integer, got {text[:40]!r}", path=path, line=line, column=column
+        )
+    rng = value_range("channel")
+    if not rng.accepts(float(value)):
+        raise InputError(rng.problem(name, value, text), path=path, line=line, column=column)
+    return value
 
 
 def _mag(cell: tuple[str, int], name: str, path: Path, line: int) -> float:
     return parse_magnitude(cell[0], path, line, cell[1], name)
 
 
-def _num(cell: tuple[str, int], name: str, path: Path, line: int) -> float:
-    return _number(cell[0], name, path, line, cell[1])
+def _num(cell: tuple[str, int], name: str, path: Path, line: int, series: str) -> float:
+    return _number(cell[0], name, path, line, cell[1], series)
 
 
 def _utc(text: str, path: Path, line: int, column: int) -> float:
@@ -130,11 +146,22 @@ def is_mmt_native(text: str) -> bool:
 
 
 def _track_key(
-    tracks: dict[tuple[str, str], TrackRows], track_id: str, filt: str, meta: dict[str, Any]
+    tracks: dict[tuple[str, str], TrackRows],
+    track_id: str,
+    filt: str,
+    meta: dict[str, Any],
+    where: tuple[Path, int],
 ) -> TrackRows:
-    """The rows of (track, filter): a multi-colour track is one recording per filter."""
+    """The rows of (track, filter): a multi-colour track is one recording per
+    filter; more than MAX_TRACKS is an error at ``where`` (file, line)."""
     tr = tracks.get((track_id, filt))
     if tr is None:
+        if len(tracks) >= MAX_TRACKS:
+            raise InputError(
+                f"more than {MAX_TRACKS:,} tracks in one file; split it",
+                path=where[0],
+                line=where[1],
+            )
         tr = tracks[(track_id, filt)] = TrackRows(track=track_id, meta={**meta, "filter": filt})
     return tr
 
@@ -170,11 +197,16 @@ def read_mmt_native(path: Path, text: str) -> list[TrackRows]:
             body = s.lstrip("#").strip()
             if body.startswith("satellite:"):
                 parts = body.split(":", 1)[1].split()
-                if parts and parts[0].isdigit():
+                if parts and parts[0].isascii() and parts[0].isdigit() and len(parts[0]) < 16:
                     meta["norad"] = int(parts[0])
                     meta["satellite"] = " ".join(parts[1:]).split(" / ")[0].strip()
             elif body.split()[:4] == list(MMT_COLUMNS[:4]):
                 names = body.split()
+                twice = next((n for i, n in enumerate(names) if n in names[:i]), None)
+                if twice is not None:
+                    raise InputError(
+                        f"MMT columns: {twice!r} appears twice", path=path, line=number
+                    )
                 if names != list(MMT_COLUMNS):
                     raise InputError(
                         f"MMT columns: expected {' '.join(MMT_COLUMNS)}, got {body!r}",
@@ -194,14 +226,14 @@ def read_mmt_native(path: Path, text: str) -> list[TrackRows]:
         (date, c0), (clock, _), *rest = fields
         t = _utc(f"{date} {clock}", path, number, c0)
         vals = dict(zip(MMT_COLUMNS[2:], rest, strict=True))
-        tr = _track_key(tracks, vals["Track"][0], vals["Filter"][0], meta)
+        tr = _track_key(tracks, vals["Track"][0], vals["Filter"][0], meta, (path, number))
         tr.t_unix.append(t)
         tr.stamps.append(f"{date} {clock}")
         tr.std_mag.append(_mag(vals["StdMag"], "StdMag", path, number))
         tr.mag.append(_mag(vals["Mag"], "Mag", path, number))
-        tr.penumbra.append(_num(vals["Penumbra"], "Penumbra", path, number))
-        tr.range_km.append(_num(vals["Distance"], "Distance", path, number))
-        tr.phase_deg.append(_num(vals["Phase"], "Phase", path, number))
+        tr.penumbra.append(_num(vals["Penumbra"], "Penumbra", path, number, "penumbra"))
+        tr.range_km.append(_num(vals["Distance"], "Distance", path, number, "range_km"))
+        tr.phase_deg.append(_num(vals["Phase"], "Phase", path, number, "phase_angle_deg"))
         tr.channel.append(_integer(vals["Channel"][0], "Channel", path, number, vals["Channel"][1]))
         tr.lines.append(number)
     if not tracks:
@@ -235,7 +267,7 @@ def read_cara_csv(
         if "mmt_sat_id" in col:
             meta["mmt_sat_id"] = cell("mmt_sat_id")[0]
         filt = cell("filter")[0] if "filter" in col else ""
-        tr = _track_key(tracks, cell("mmt_track_id")[0], filt, meta)
+        tr = _track_key(tracks, cell("mmt_track_id")[0], filt, meta, (path, number))
         date, c0 = cell("date_utc")
         tr.t_unix.append(_utc(date, path, number, c0))
         tr.stamps.append(date)
@@ -246,12 +278,14 @@ def read_cara_csv(
             else math.nan
         )
         tr.penumbra.append(
-            _num(cell("penumbra_flag"), "penumbra_flag", path, number)
+            _num(cell("penumbra_flag"), "penumbra_flag", path, number, "penumbra")
             if "penumbra_flag" in col
             else math.nan
         )
-        tr.range_km.append(_num(cell("range_km"), "range_km", path, number))
-        tr.phase_deg.append(_num(cell("phase_angle_deg"), "phase_angle_deg", path, number))
+        tr.range_km.append(_num(cell("range_km"), "range_km", path, number, "range_km"))
+        tr.phase_deg.append(
+            _num(cell("phase_angle_deg"), "phase_angle_deg", path, number, "phase_angle_deg")
+        )
         ch, cc = cell("mmt_channel")
         tr.channel.append(_integer(ch, "mmt_channel", path, number, cc))
         tr.lines.append(number)
@@ -262,6 +296,7 @@ def read_cara_csv(
 
 __all__ = [
     "CARA_COLUMNS",
+    "MAX_TRACKS",
     "MMT_COLUMNS",
     "TrackRows",
     "is_cara_csv",
