@@ -108,9 +108,10 @@ def regular_file(path: str | Path, *, what: str = "file", limit: int | None = No
     if not stat.S_ISREG(st.st_mode):
         raise _not_regular(st.st_mode, what, p)
     if limit is not None and st.st_size > limit:
-        raise InputError(
-            f"{what} too large: {_size(st.st_size)} (the limit is {_size(limit)})", path=p
-        )
+        size, cap = _size(st.st_size), _size(limit)
+        if size == cap:  # just over: the rounded sizes read alike
+            size, cap = f"{st.st_size} bytes", f"{limit} bytes"
+        raise InputError(f"{what} too large: {size} (the limit is {cap})", path=p)
     return int(st.st_size)
 
 
