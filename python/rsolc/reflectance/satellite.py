@@ -12,8 +12,9 @@ from numpy.typing import NDArray
 
 from rsolc import _core
 from rsolc.errors import InputError
-from rsolc.reading import LIMITS, printable, read_bytes, regular_file
+from rsolc.reading import printable
 from rsolc.reflectance.materials import MaterialTable, load_material_table
+from rsolc.reflectance.mesh_files import MAX_EXTENT_M, check_mesh_file
 
 
 @dataclass(frozen=True)
@@ -83,12 +84,18 @@ def load_satellite(
     scale: float = 1.0,
     default_material: str | None = None,
 ) -> SatelliteModel:
-    """Load a mesh (any format assimp reads) and match it to a material table.
+    """Load a mesh and match it to a material table.
+
+    The file, and every file it makes the loader open, is checked first
+    (:func:`rsolc.reflectance.mesh_files.check_mesh_file`: side files inside
+    the mesh's folder, declared sizes against the bytes that hold them,
+    faces, vertices, parts and materials capped).
 
     Parameters
     ----------
     mesh : str or Path
-        OBJ (with ``usemtl``), STL, PLY, glTF, ...
+        ``.obj`` (with ``usemtl`` and its ``.mtl``), ``.stl``, ``.ply``,
+        ``.gltf`` (with its buffers) or ``.glb``.
     materials : str, Path or MaterialTable
         The material table, or its TOML file.
     scale : float
@@ -106,7 +113,7 @@ def load_satellite(
     path = Path(mesh)
     if not path.exists():
         raise InputError("mesh file not found", path=path)
-    _check_mesh_file(path, scale)
+    check_mesh_file(path, scale)
     if default_material is not None:
         table.index(default_material)
     else:
@@ -119,6 +126,11 @@ def load_satellite(
         # The engine's message starts with the path already.
         message = printable(str(exc).removeprefix(f"{path}: "))
         raise InputError(message, path=path) from None
+    except UnicodeDecodeError:  # the engine's message quotes bytes that are not UTF-8
+        raise InputError(
+            "cannot read mesh: the loader's error quotes a name that is not UTF-8 text",
+            path=path,
+        ) from None
     _check_facets(raw, path)
     return SatelliteModel(
         name=path.stem,
@@ -130,64 +142,6 @@ def load_satellite(
         dropped_faces=int(raw["dropped_faces"]),
         corners=raw["corners"],
     )
-
-
-#: Largest vertex coordinate accepted, metres (after the scale): far beyond
-#: any spacecraft, small enough that areas and normals stay finite.
-MAX_EXTENT_M = 1e4
-
-
-def _check_mesh_file(path: Path, scale: float) -> None:
-    """Before assimp opens it: a regular file within the size limit; for OBJ,
-    the material libraries it names are regular files (a FIFO would hang the
-    loader) and every vertex is finite and within MAX_EXTENT_M."""
-    regular_file(path, what="mesh", limit=LIMITS["mesh"])
-    if path.suffix.lower() == ".obj":
-        _check_obj(path, scale)
-
-
-def _check_obj(path: Path, scale: float) -> None:
-    data = read_bytes(path, LIMITS["mesh"], what="mesh")
-    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
-        raise InputError("not an OBJ text file: it is UTF-16; save it as UTF-8", path=path)
-    nul = data.find(b"\x00")
-    if nul >= 0:
-        line = data.count(b"\n", 0, nul) + 1
-        raise InputError("not an OBJ text file: it holds a NUL byte", path=path, line=line)
-    # OBJ is ASCII; names and comments in another 8-bit encoding are harmless.
-    for number, raw in enumerate(data.decode("latin-1").splitlines(), start=1):
-        fields = raw.split()
-        if not fields:
-            continue
-        if fields[0] == "v":
-            _check_vertex(fields[1:4], scale, path, number)
-        elif fields[0] == "mtllib":
-            for name in fields[1:]:
-                library = path.parent / name
-                if library.exists():
-                    _check_library(library, path, number)
-
-
-def _check_library(library: Path, mesh: Path, line: int) -> None:
-    try:
-        regular_file(library, what="material library", limit=LIMITS["mesh"])
-    except InputError as exc:
-        raise InputError(f"mtllib {library}: {exc.message}", path=mesh, line=line) from None
-
-
-def _check_vertex(fields: list[str], scale: float, path: Path, line: int) -> None:
-    for text in fields:
-        try:
-            value = float(text)
-        except ValueError:
-            continue  # assimp's own error
-        if not abs(value * scale) <= MAX_EXTENT_M:
-            raise InputError(
-                f"vertex coordinate {text} is not finite or beyond {MAX_EXTENT_M:g} m "
-                f"(scale {scale:g})",
-                path=path,
-                line=line,
-            )
 
 
 def _check_facets(raw: dict[str, Any], path: Path) -> None:
