@@ -61,3 +61,26 @@ class Parameter:
     def search_box(self) -> tuple[float, float]:
         """The bounds in search units."""
         return self.to_search(self.lower), self.to_search(self.upper)
+
+
+class ParameterBox:
+    """What a fit's box of :class:`Parameter` s (its ``parameters``) gives as
+    tuples: names, bounds and which are searched in log10."""
+
+    parameters: tuple[Parameter, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.parameters)
+
+    @property
+    def lower(self) -> tuple[float, ...]:
+        return tuple(p.lower for p in self.parameters)
+
+    @property
+    def upper(self) -> tuple[float, ...]:
+        return tuple(p.upper for p in self.parameters)
+
+    @property
+    def log(self) -> tuple[bool, ...]:
+        return tuple(p.log for p in self.parameters)

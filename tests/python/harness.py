@@ -10,8 +10,11 @@ import signal
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
+
+import pytest
 
 
 class Deadline(BaseException):
@@ -77,3 +80,42 @@ def run(
         env=child_env(env),
         preexec_fn=None if memory_bytes is None else limit_memory(memory_bytes),
     )
+
+
+@dataclass(frozen=True)
+class Result:
+    """A command's exit status and output."""
+
+    status: int
+    stdout: str
+    stderr: str
+
+
+def call(capsys: pytest.CaptureFixture[str], *args: str | Path, seconds: float = 30) -> Result:
+    """``rsolc ARGS`` in this process (fast; the fuzz suites' bulk): its exit
+    status and output, within ``seconds``."""
+    from rsolc_cli import main as cli_main
+
+    capsys.readouterr()
+    status = 0
+    with deadline(seconds):
+        try:
+            cli_main.main([str(a) for a in args])
+        except SystemExit as exc:
+            status = exc.code if isinstance(exc.code, int) else 1
+    out = capsys.readouterr()
+    return Result(status, out.out, out.err)
+
+
+def one_line(res: Result, *fragments: str | Path, status: int = 2) -> str:
+    """The one error line, checked: the exit status, no traceback, one line
+    (``rsolc: error: ...`` for a user error), each fragment in it."""
+    assert res.status == status, res
+    assert "Traceback" not in res.stderr, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    if status == 2:
+        assert lines[0].startswith("rsolc: error: "), lines[0]
+    for fragment in map(str, fragments):
+        assert fragment in lines[0], (fragment, lines[0])
+    return lines[0]

@@ -34,10 +34,9 @@ import pytest
 from rsolc.geometry.tle import tle_checksum
 from rsolc.paths import data_path
 from rsolc.recordings import Recording, read_recording, write_recording
-from rsolc_cli import main as cli_main
 from rsolc_cli.outputs import shipped_data, shipped_models
 
-from .harness import deadline
+from .harness import Result, call, one_line
 from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
@@ -59,42 +58,10 @@ MATERIAL = {
 # --------------------------------------------------------------------------- harness
 
 
-@dataclass(frozen=True)
-class Result:
-    status: int
-    stdout: str
-    stderr: str
-
-
-def call(capsys: pytest.CaptureFixture[str], *args: str | Path, seconds: float = 30) -> Result:
-    """``rsolc ARGS`` in this process: its exit status and output."""
-    capsys.readouterr()
-    status = 0
-    with deadline(seconds):
-        try:
-            cli_main.main([str(a) for a in args])
-        except SystemExit as exc:
-            status = exc.code if isinstance(exc.code, int) else 1
-    out = capsys.readouterr()
-    return Result(status, out.out, out.err)
-
-
 def run(*args: str | Path, memory_bytes: int | None = None) -> Result:
     """``rsolc ARGS`` as the user runs it (a subprocess, 60 s at most)."""
     done = harness_run(*args, timeout=60, memory_bytes=memory_bytes)
     return Result(done.returncode, done.stdout, done.stderr)
-
-
-def one_line(res: Result, *fragments: str | Path, status: int = 2) -> str:
-    """The one error line, checked: exit status, no traceback, each fragment in it."""
-    assert res.status == status, res
-    assert "Traceback" not in res.stderr, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1, res.stderr
-    assert lines[0].startswith("rsolc: error: "), lines[0]
-    for fragment in map(str, fragments):
-        assert fragment in lines[0], (fragment, lines[0])
-    return lines[0]
 
 
 def digest(path: Path) -> str:

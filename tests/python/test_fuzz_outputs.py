@@ -33,7 +33,7 @@ from rsolc_cli import main as cli_main
 from rsolc_cli.demo import mesh_info
 
 from .conftest import DATA
-from .harness import command, deadline
+from .harness import Result, call, command, one_line
 from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
@@ -54,41 +54,10 @@ HINT = "(a bug; rerun with --debug or RSOLC_DEBUG=1 for the traceback)"
 # --------------------------------------------------------------------------- harness
 
 
-@dataclass(frozen=True)
-class Result:
-    status: int
-    stdout: str
-    stderr: str
-
-
-def call(capsys: pytest.CaptureFixture[str], *args: str | Path, seconds: float = 30) -> Result:
-    """``rsolc ARGS`` in this process: its exit status and output."""
-    capsys.readouterr()
-    status = 0
-    with deadline(seconds):
-        try:
-            cli_main.main([str(a) for a in args])
-        except SystemExit as exc:
-            status = exc.code if isinstance(exc.code, int) else 1
-    out = capsys.readouterr()
-    return Result(status, out.out, out.err)
-
-
 def run(*args: str | Path, env: dict[str, str] | None = None) -> Result:
     """``rsolc ARGS`` as the user runs it (a subprocess)."""
     out = harness_run(*args, env=env, timeout=60)
     return Result(out.returncode, out.stdout, out.stderr)
-
-
-def one_line(res: Result, *fragments: str, status: int = 2) -> str:
-    """The one error line, checked: exit status, no traceback, each fragment in it."""
-    assert res.status == status, res
-    assert "Traceback" not in res.stderr, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1, res.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
-    return lines[0]
 
 
 def snapshot(root: Path) -> dict[str, tuple[int, int, int]]:

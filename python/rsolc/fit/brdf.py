@@ -22,7 +22,7 @@ from rsolc import _core
 from rsolc.errors import InputError
 from rsolc.fit.refine import RefineSettings, from_search, praxis_seed, to_search
 from rsolc.fit.swarm import SwarmSettings, run_swarm
-from rsolc.parameters import Parameter
+from rsolc.parameters import Parameter, ParameterBox
 from rsolc.reflectance.baselines import fit_metrics
 from rsolc.reflectance.materials import PARAMETER_NAMES, BeardMaxwell
 from rsolc.reflectance.measurements import BrdfMeasurements
@@ -34,7 +34,7 @@ REFINE_FTOL_REL = RefineSettings().ftol_rel
 
 
 @dataclass(frozen=True)
-class FitBounds:
+class FitBounds(ParameterBox):
     """Box of the search: one bounded parameter per Beard–Maxwell parameter
     (order of PARAMETER_NAMES); a log-scaled one is searched in log10 (it spans
     decades; its lower bound must be > 0). Build it with :meth:`of`."""
@@ -56,16 +56,9 @@ class FitBounds:
         return cls(tuple(params))
 
     @property
-    def lower(self) -> tuple[float, ...]:
-        return tuple(p.lower for p in self.parameters)
-
-    @property
-    def upper(self) -> tuple[float, ...]:
-        return tuple(p.upper for p in self.parameters)
-
-    @property
     def log_scale(self) -> tuple[bool, ...]:
-        return tuple(p.log for p in self.parameters)
+        """Which parameters are searched in log10 (:attr:`log`)."""
+        return self.log
 
     def with_bound(self, name: str, lower: float, upper: float) -> FitBounds:
         """A copy with one parameter's bounds replaced."""

@@ -39,7 +39,7 @@ from rsolc.noise.counts import (
     readout_telescope,
     unit_gain_counts,
 )
-from rsolc.parameters import Parameter
+from rsolc.parameters import Parameter, ParameterBox
 from rsolc.physics.registry import EffectSetting
 from rsolc.pipeline import Geometry, Signal, expected_curves
 from rsolc.radiometry.profiles import Site, Telescope
@@ -54,7 +54,7 @@ GAIN_SPAN = 1.5
 
 
 @dataclass(frozen=True)
-class Form:
+class Form(ParameterBox):
     """One maneuver form and the box of its own parameters.
 
     Its parameters are Maneuver fields except ``t_stop_s`` (the constant forms'
@@ -63,22 +63,6 @@ class Form:
 
     kind: str
     parameters: tuple[Parameter, ...] = ()
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(p.name for p in self.parameters)
-
-    @property
-    def lower(self) -> tuple[float, ...]:
-        return tuple(p.lower for p in self.parameters)
-
-    @property
-    def upper(self) -> tuple[float, ...]:
-        return tuple(p.upper for p in self.parameters)
-
-    @property
-    def log(self) -> tuple[bool, ...]:
-        return tuple(p.log for p in self.parameters)
 
     def maneuver(self, values: Sequence[float], duration_s: float) -> Maneuver:
         """The Maneuver of these parameter values."""
