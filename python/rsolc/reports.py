@@ -6,7 +6,8 @@ has every field by name, NumPy scalars and arrays as plain numbers and lists,
 and one policy for values that are not finite: **NaN and ±inf are written as
 ``null``** (JSON has no NaN; an uncertainty the curvature could not give is
 "unknown", not a number). A field whose metadata has ``json=False`` is left
-out (arrays kept for plots).
+out (arrays kept for plots); ``json_name`` gives a key that is no Python
+name (``class``).
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ def jsonable(obj: Any) -> Any:
     arrays as lists, non-finite floats as None."""
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
         return {
-            f.name: jsonable(getattr(obj, f.name))
+            f.metadata.get("json_name", f.name): jsonable(getattr(obj, f.name))
             for f in dataclasses.fields(obj)
             if f.metadata.get("json", True)
         }

@@ -91,7 +91,7 @@ def _one(index: int) -> dict[str, Any]:
         swarm=SwarmSettings(particles=particles, iterations=iterations),
     )
     elapsed = time.perf_counter() - t0
-    true_w, fit_w = d.maneuver.omega0_deg_s, report["maneuver"]["omega0_deg_s"]
+    true_w, fit_w = d.maneuver.omega0_deg_s, report.maneuver.omega0_deg_s
     rel = abs(fit_w - true_w) / true_w if true_w > 0 else math.nan
     alias = bool(
         true_w > 0 and any(abs(fit_w / true_w - a) < 0.05 * a for a in ALIASES) and rel > 0.05
@@ -100,14 +100,14 @@ def _one(index: int) -> dict[str, Any]:
         "index": index,
         "true_class": CLASS_NAMES[d.label],
         "true_kind": d.maneuver.kind,
-        "fit_class": report["class"],
-        "fit_kind": report["maneuver"]["kind"],
+        "fit_class": report.class_,
+        "fit_kind": report.maneuver.kind,
         "cnn_class": cnn,
         "true_omega0_deg_s": true_w,
         "fit_omega0_deg_s": fit_w,
         "omega0_rel_error": rel,
         "alias": alias,
-        "chi2_dof": report["chi2_dof"],
+        "chi2_dof": report.chi2_dof,
         "peak_snr": float(out["meta/peak_snr"][0]),
         "seconds": elapsed,
     }

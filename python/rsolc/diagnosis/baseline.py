@@ -16,8 +16,17 @@ from rsolc.attitude.maneuvers import Maneuver
 from rsolc.diagnosis.refit import refit
 from rsolc.diagnosis.state import State, neg2_at
 from rsolc.errors import InputError
-from rsolc.fit.curve import FORMS, CurveProblem, FitResult, Form, describe, rotvec_of
+from rsolc.fit.curve import (
+    FORMS,
+    CurveProblem,
+    FitCurveReport,
+    FitResult,
+    Form,
+    describe,
+    rotvec_of,
+)
 from rsolc.fit.search import fit_curve
+from rsolc.reports import jsonable
 
 F64 = NDArray[np.float64]
 
@@ -32,7 +41,7 @@ def baseline_state(
     classes: Sequence[str] = tuple(FORMS),
     seed: int = 0,
     fit_options: dict[str, Any] | None = None,
-) -> tuple[State, dict[str, Any] | None]:
+) -> tuple[State, FitCurveReport | None]:
     """The baseline: with ``attitude="metadata"`` the given maneuver, axis and
     initial orientation (kept; the gain fitted); with ``"fit"`` fit-curve's best
     over ``classes``. Returns the state and fit-curve's report (None for metadata)."""
@@ -94,7 +103,7 @@ def describe_state(state: State) -> dict[str, Any]:
         state.n_free,
         0,
     )
-    out = describe(result, state.problem.maneuver_duration_s)
+    out: dict[str, Any] = jsonable(describe(result, state.problem.maneuver_duration_s))
     for k in ("chi2_dof", "bic", "n_samples"):
         out.pop(k, None)
     return out

@@ -47,6 +47,7 @@ from rsolc.diagnosis.refit import refit
 from rsolc.diagnosis.report import CandidateTrial, DiagnosisArrays, DiagnosisReport
 from rsolc.diagnosis.state import neg2_at
 from rsolc.fit.curve import FORMS, CurveProblem
+from rsolc.reports import jsonable
 
 F64 = NDArray[np.float64]
 
@@ -138,7 +139,8 @@ def diagnose(
         "effects": [e.as_dict() for e in problem.effects],
     }
     if fit_report:
-        baseline["fit"] = {k: fit_report[k] for k in ("class", "bic", "alternatives")}
+        fit_doc = jsonable(fit_report)
+        baseline["fit"] = {k: fit_doc[k] for k in ("class", "bic", "alternatives")}
     report = DiagnosisReport(
         attitude=attitude,
         baseline=baseline,

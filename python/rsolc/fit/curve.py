@@ -443,38 +443,97 @@ def model_at(problem: CurveProblem, form: Form, u: F64) -> tuple[F64, F64]:
     )
 
 
-def describe(result: FitResult, duration_s: float) -> dict[str, Any]:
-    """The fit as JSON-ready values (the keys of docs/formats.md, "fit-curve JSON")."""
+@dataclass(frozen=True)
+class ManeuverFit:
+    """A fitted maneuver, as recordings and reports write it."""
+
+    kind: str
+    omega0_deg_s: float
+    half_life_s: float
+    period_s: float
+    alpha_deg_s2: float
+    duration_s: float
+
+
+#: The field of a report whose JSON key is ``class`` (a Python keyword).
+CLASS_FIELD = field(metadata={"json_name": "class"})
+
+
+@dataclass(frozen=True)
+class FormFit:
+    """One form's fit (docs/formats.md, "fit-curve JSON"): its class, maneuver,
+    axis, initial orientation, gain, χ²/dof, samples and BIC."""
+
+    class_: str = CLASS_FIELD
+    maneuver: ManeuverFit = field(default_factory=lambda: ManeuverFit("inactive", 0, 0, 0, 0, 0))
+    axis: list[float] = field(default_factory=list)
+    initial_orientation: list[list[float]] = field(default_factory=list)
+    gain: float = 1.0
+    chi2_dof: float = math.nan
+    n_samples: int = 0
+    bic: float = math.nan
+
+
+@dataclass(frozen=True)
+class Alternative(FormFit):
+    """A form within ΔBIC 2 of the best, with its ``delta_bic``."""
+
+    delta_bic: float = 0.0
+
+
+@dataclass(frozen=True)
+class FitCurveReport:
+    """fit-curve's report (docs/formats.md, "fit-curve JSON"; the fields in that
+    order): the best form's fit, ``bic`` the best BIC of each class tried, the
+    best fit's 1σ ``uncertainties`` (NaN, JSON null, where the curvature is not
+    positive), the ``alternatives`` within ΔBIC 2, the ``effects`` on, the time."""
+
+    class_: str = CLASS_FIELD
+    maneuver: ManeuverFit = field(default_factory=lambda: ManeuverFit("inactive", 0, 0, 0, 0, 0))
+    axis: list[float] = field(default_factory=list)
+    initial_orientation: list[list[float]] = field(default_factory=list)
+    gain: float = 1.0
+    chi2_dof: float = math.nan
+    n_samples: int = 0
+    bic: dict[str, float] = field(default_factory=dict)
+    uncertainties: dict[str, float] = field(default_factory=dict)
+    alternatives: list[Alternative] = field(default_factory=list)
+    effects: list[dict[str, Any]] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+
+def describe(result: FitResult, duration_s: float) -> FormFit:
+    """One form's fit as a report records it."""
     form = result.form
     r0, axis, values = unpack(form, result.x[:-1])
     maneuver = form.maneuver(values, duration_s)
-    return {
-        "class": maneuver.label,
-        "maneuver": {
-            "kind": maneuver.kind,
-            "omega0_deg_s": maneuver.omega0_deg_s,
-            "half_life_s": maneuver.half_life_s,
-            "period_s": maneuver.period_s,
-            "alpha_deg_s2": maneuver.alpha_deg_s2,
-            "duration_s": maneuver.duration_s,
-        },
-        "axis": axis.tolist(),
-        "initial_orientation": r0.tolist(),
-        "gain": float(10.0 ** result.x[-1]),
-        "chi2_dof": result.chi2_dof,
-        "n_samples": result.n_samples,
-        "bic": result.bic,
-    }
+    return FormFit(
+        class_=maneuver.label,
+        maneuver=ManeuverFit(
+            maneuver.kind,
+            maneuver.omega0_deg_s,
+            maneuver.half_life_s,
+            maneuver.period_s,
+            maneuver.alpha_deg_s2,
+            maneuver.duration_s,
+        ),
+        axis=axis.tolist(),
+        initial_orientation=r0.tolist(),
+        gain=float(10.0 ** result.x[-1]),
+        chi2_dof=result.chi2_dof,
+        n_samples=result.n_samples,
+        bic=result.bic,
+    )
 
 
-def summary_line(result: dict[str, Any]) -> str:
+def summary_line(result: FitCurveReport) -> str:
     """fit-curve's one-line summary of its report."""
-    m = result["maneuver"]
+    m = result.maneuver
     return (
-        f"{result['class']} ({m['kind']}): omega0 = {m['omega0_deg_s']:.3f} deg/s, "
-        f"gain {result['gain']:.3f}, chi2/dof {result['chi2_dof']:.3f} over "
-        f"{result['n_samples']} samples, {len(result['alternatives'])} alternatives "
-        f"within delta-BIC 2 ({result['elapsed_s']:.1f} s)"
+        f"{result.class_} ({m.kind}): omega0 = {m.omega0_deg_s:.3f} deg/s, "
+        f"gain {result.gain:.3f}, chi2/dof {result.chi2_dof:.3f} over "
+        f"{result.n_samples} samples, {len(result.alternatives)} alternatives "
+        f"within delta-BIC 2 ({result.elapsed_s:.1f} s)"
     )
 
 

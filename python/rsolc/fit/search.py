@@ -12,6 +12,7 @@ of −2 ln L. The model itself is rsolc.fit.curve.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -26,8 +27,10 @@ from rsolc.fit.curve import (
     ATTITUDE_NAMES,
     FORMS,
     GAIN_SPAN,
+    Alternative,
     CurveData,
     CurveProblem,
+    FitCurveReport,
     FitResult,
     Form,
     axis_vector,
@@ -336,7 +339,7 @@ def fit_curve(
     swarms: int = CURVE_SWARMS,
     swarm: SwarmSettings | None = None,
     refine: RefineSettings | None = None,
-) -> tuple[dict[str, Any], FitResult]:
+) -> tuple[FitCurveReport, FitResult]:
     """Fit every form of the classes named and rank by BIC; alternatives within
     ΔBIC 2 of the best are listed. Returns the report (docs/formats.md,
     "fit-curve JSON") and the best form's FitResult."""
@@ -352,23 +355,27 @@ def fit_curve(
         for form in FORMS[c]
     ]
     results.sort(key=lambda r: r.bic)
-    duration = float(problem.data.time_s[-1] - problem.data.time_s[0])
+    duration = max(float(problem.data.time_s[-1] - problem.data.time_s[0]), 1.0)
     best = results[0]
-    out = describe(best, max(duration, 1.0))
-    out["uncertainties"] = {
-        k: (v if math.isfinite(v) else None)
-        for k, v in curvature_uncertainties(problem, best).items()
-    }
     per_class: dict[str, float] = {}
     for r in results:
         label = KIND_CLASS[r.form.kind]
         per_class[label] = min(per_class.get(label, math.inf), r.bic)
-    out["bic"] = per_class
-    out["alternatives"] = [
-        {**describe(r, max(duration, 1.0)), "delta_bic": r.bic - best.bic}
-        for r in results[1:]
-        if r.bic - best.bic <= 2.0
-    ]
-    out["effects"] = [e.as_dict() for e in problem.effects]
-    out["elapsed_s"] = time.perf_counter() - t0
+    fit = describe(best, duration)
+    out = FitCurveReport(
+        **{f.name: getattr(fit, f.name) for f in dataclasses.fields(fit) if f.name != "bic"},
+        bic=per_class,
+        uncertainties=curvature_uncertainties(problem, best),
+        alternatives=[
+            Alternative(
+                **{f.name: getattr(a, f.name) for f in dataclasses.fields(a)},
+                delta_bic=r.bic - best.bic,
+            )
+            for r in results[1:]
+            if r.bic - best.bic <= 2.0
+            for a in [describe(r, duration)]
+        ],
+        effects=[e.as_dict() for e in problem.effects],
+    )
+    out = dataclasses.replace(out, elapsed_s=time.perf_counter() - t0)
     return out, best

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -11,13 +11,16 @@ from numpy.typing import NDArray
 from rsolc.fileio import check_plot_suffix
 from rsolc.plots.common import _pyplot, save_figure
 
+if TYPE_CHECKING:
+    from rsolc.fit.curve import FitCurveReport
+
 
 def plot_curve_fit(
     time_s: NDArray[np.float64],
     counts: NDArray[np.float64],
     model: NDArray[np.float64],
     sigma: NDArray[np.float64],
-    report: dict[str, Any],
+    report: FitCurveReport,
     path: str | Path,
 ) -> Path:
     """Recording (points), best fit (line) and the residuals normalised by σ.
@@ -28,7 +31,7 @@ def plot_curve_fit(
         The recording (NaN counts: gaps).
     model, sigma : ndarray (T,)
         The best fit's expected counts and their noise σ, DN.
-    report : dict
+    report : FitCurveReport
         fit-curve's result (class, maneuver, χ²/dof, gain) for the title.
     path : str or Path
         Output, ``.png`` or ``.pdf``.
@@ -50,12 +53,10 @@ def plot_curve_fit(
     low.set_ylabel(r"(recording $-$ fit)/$\sigma$")
     low.set_xlabel("time [s]")
     low.grid(alpha=0.3)
-    m = report.get("maneuver", {})
+    m = report.maneuver
     fig.suptitle(
-        f"fit: {report.get('class')} ({m.get('kind')}), "
-        f"ω0 = {m.get('omega0_deg_s', float('nan')):.3f} deg/s, "
-        f"gain {report.get('gain', float('nan')):.3f}, "
-        f"χ²/dof {report.get('chi2_dof', float('nan')):.3f}",
+        f"fit: {report.class_} ({m.kind}), ω0 = {m.omega0_deg_s:.3f} deg/s, "
+        f"gain {report.gain:.3f}, χ²/dof {report.chi2_dof:.3f}",
         fontsize=10,
     )
     fig.tight_layout()

@@ -27,10 +27,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.errors import InputError
-from rsolc.fit.curve import CurveData, CurveProblem, FitResult, best_model
+from rsolc.fit.curve import CurveData, CurveProblem, FitCurveReport, FitResult, best_model
 from rsolc.physics.registry import EffectSetting
 from rsolc.reading import LIMITS, MIB, printable, sha256_of
 from rsolc.recordings.attitude import ATTITUDE_KEYS, recording_attitude
+from rsolc.reports import jsonable
 
 if TYPE_CHECKING:
     from rsolc.geometry.tle import Tle
@@ -360,7 +361,10 @@ def _problem(
 
 
 def fitted_recording(
-    problem: CurveProblem, result: FitResult, source_meta: dict[str, Any], report: dict[str, Any]
+    problem: CurveProblem,
+    result: FitResult,
+    source_meta: dict[str, Any],
+    report: FitCurveReport,
 ) -> tuple[dict[str, F64], dict[str, Any]]:
     """Series and metadata of the best-fit expected curve as a recording: counts
     = the model (float DN, at least 0), ``sigma_dn``, ``residual_sigma`` (recording − model)/σ;
@@ -375,14 +379,15 @@ def fitted_recording(
         "sigma_dn": sigma,
         "residual_sigma": (problem.data.counts - model) / sigma,
     }
+    doc = jsonable(report)
     keep = ("t0_unix", "tle", "tle_file", "site", "telescope", "mesh", "materials")
     meta = {k: source_meta[k] for k in keep if k in source_meta}
     meta.update(
         {
-            "class": report["class"],
-            **{k: report[k] for k in ATTITUDE_KEYS},
-            "effects": report["effects"],
-            "fit": {k: v for k, v in report.items() if k not in ("alternatives",)},
+            "class": doc["class"],
+            **{k: doc[k] for k in ATTITUDE_KEYS},
+            "effects": doc["effects"],
+            "fit": {k: v for k, v in doc.items() if k not in ("alternatives",)},
         }
     )
     return series, meta
