@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rsolc.errors import InputError
+from rsolc.reading import DuplicateKeyError, unique_keys
 
 #: The 8 bytes every HDF5 file rsolc writes starts with.
 SIGNATURE = b"\x89HDF\r\n\x1a\n"
@@ -243,30 +244,14 @@ class Hdf5File:
         return {name: self.attr(name, on=on) for name in self.file[on].attrs}
 
 
-class _DuplicateKey(ValueError):
-    """A JSON object holds the same key twice."""
-
-
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    """``object_pairs_hook``: the object as a dict, refusing a key given twice
-    (``json.loads`` would keep the last value silently)."""
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            shown = key if len(key) <= 40 else key[:40] + "..."
-            raise _DuplicateKey(f"JSON object holds the key {shown!r} more than once")
-        out[key] = value
-    return out
-
-
 def parse_json(text: str, fail: Any) -> Any:
     """``json.loads(text)``; a syntax error, a key given twice in one object or
     too deep nesting is ``fail(message)``."""
     try:
-        return json.loads(text, object_pairs_hook=_unique_keys)
+        return json.loads(text, object_pairs_hook=unique_keys)
     except RecursionError:
         raise fail("JSON nested too deeply") from None
-    except _DuplicateKey as exc:
+    except DuplicateKeyError as exc:
         raise fail(str(exc)) from None
     except ValueError as exc:
         raise fail(f"not valid JSON ({_one_line(exc)})") from None

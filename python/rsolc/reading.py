@@ -286,14 +286,19 @@ def _json_float(allow_nan: bool) -> Callable[[str], float]:
     return parse
 
 
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    """``object_pairs_hook``: refuse a key given twice in one object (json.loads
-    would keep the last value without a word)."""
+class DuplicateKeyError(_Refused):
+    """A JSON object holds the same key twice."""
+
+
+def unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """``object_pairs_hook`` of every JSON rsolc parses: the object as a dict,
+    refusing a key given twice (``json.loads`` would keep the last value without
+    a word; a loader that keeps the first would read another document)."""
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
             shown = key if len(key) <= 40 else key[:40] + "..."
-            raise _Refused(f"the key {shown!r} appears more than once in one object")
+            raise DuplicateKeyError(f"JSON object holds the key {shown!r} more than once")
         out[key] = value
     return out
 
@@ -336,7 +341,7 @@ def parse_json(
             parse_int=_json_int,
             parse_float=_json_float(allow_nan),
             parse_constant=_json_constant(allow_nan),
-            object_pairs_hook=_unique_keys,
+            object_pairs_hook=unique_keys,
         )
     except _Refused as exc:
         raise InputError(f"invalid {what}: {exc}", path=path) from None

@@ -119,3 +119,16 @@ def one_line(res: Result, *fragments: str | Path, status: int = 2) -> str:
     for fragment in map(str, fragments):
         assert fragment in lines[0], (fragment, lines[0])
     return lines[0]
+
+
+#: A valid Beard–Maxwell material (the fuzz suites' material JSON and table rows).
+MATERIAL = {
+    "n": 3.75,
+    "k": 4.47,
+    "sigma": 0.15,
+    "psi": 0.13,
+    "omega": 0.04,
+    "B": 0.01,
+    "rho_d": 0.004,
+    "rho_v": 0.003,
+}

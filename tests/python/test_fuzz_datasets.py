@@ -518,7 +518,7 @@ def test_a_json_file_with_a_key_twice_is_refused(tmp_path: Path) -> None:
 
     path = tmp_path / "m.json"
     path.write_text('{"n": 1.5, "k": 0.1, "n": 2.5}', encoding="utf-8")
-    with pytest.raises(InputError, match="'n' appears more than once"):
+    with pytest.raises(InputError, match="the key 'n' more than once"):
         load_json(path)
     path.write_text('{"outer": {"x": 1}, "other": {"x": 2}}', encoding="utf-8")
     assert load_json(path) == {"outer": {"x": 1}, "other": {"x": 2}}

@@ -36,23 +36,13 @@ from rsolc.paths import data_path
 from rsolc.recordings import Recording, read_recording, write_recording
 from rsolc_cli.outputs import shipped_data, shipped_models
 
-from .harness import Result, call, one_line
+from .harness import MATERIAL, Result, call, one_line
 from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
 SAMPLE = "samples/sample_0.ecsv"
 #: The fit's search, kept tiny (every case here is refused before it).
 TINY = ("--swarms", "1", "--particles", "4", "--iterations", "2")
-MATERIAL = {
-    "n": 3.75,
-    "k": 4.47,
-    "sigma": 0.15,
-    "psi": 0.13,
-    "omega": 0.04,
-    "B": 0.01,
-    "rho_d": 0.004,
-    "rho_v": 0.003,
-}
 
 
 # --------------------------------------------------------------------------- harness

@@ -33,21 +33,11 @@ from rsolc_cli import main as cli_main
 from rsolc_cli.demo import mesh_info
 
 from .conftest import DATA
-from .harness import Result, call, command, one_line
+from .harness import MATERIAL, Result, call, command, one_line
 from .harness import run as harness_run
 
 IS_ROOT = os.geteuid() == 0
 TINY = ("--particles", "20", "--iterations", "2", "--quiet")
-MATERIAL = {
-    "n": 3.75,
-    "k": 4.47,
-    "sigma": 0.15,
-    "psi": 0.13,
-    "omega": 0.04,
-    "B": 0.01,
-    "rho_d": 0.004,
-    "rho_v": 0.003,
-}
 HINT = "(a bug; rerun with --debug or RSOLC_DEBUG=1 for the traceback)"
 
 

@@ -48,6 +48,7 @@ from rsolc.reflectance.measurements import BrdfMeasurements, read_measurements
 from rsolc.reflectance.satellite import load_satellite
 
 from .conftest import DATA, REPO, TEST_DATA
+from .harness import MATERIAL as HARNESS_MATERIAL
 from .harness import child_env, deadline, limit_memory, run
 
 CSV = DATA / "samples" / "sample_0.csv"
@@ -61,14 +62,7 @@ MESH = DATA / "meshes" / "range_a_1p5u.obj"
 MODEL = REPO / "models" / "paper.keras"
 
 MATERIAL = {
-    "n": 3.75,
-    "k": 4.47,
-    "sigma": 0.15,
-    "psi": 0.13,
-    "omega": 0.04,
-    "B": 0.01,
-    "rho_d": 0.004,
-    "rho_v": 0.003,
+    **HARNESS_MATERIAL,
     "rmse_pso": 0.01,
     "metrics": {"powell": {"rmse_log": 0.1, "median_relative_error": 0.2}},
     "settings": {"particles": 20, "bounds": {"n": [1.0, 5.0, False]}},

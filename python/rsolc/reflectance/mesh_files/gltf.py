@@ -3,7 +3,6 @@ hold them, node instances and decoded data capped."""
 
 from __future__ import annotations
 
-import json
 import re
 import struct
 from collections.abc import Iterator
@@ -125,19 +124,10 @@ def _gltf_json(raw: bytes, tally: Tally) -> dict[str, Any]:
         raise tally.error("the glTF JSON is not an object")
     if "\\u0000" in text:  # the loader's strings end at a NUL
         raise tally.error("the glTF JSON holds a \\u0000 in a string")
-    # The loader's parser takes the first of two equal keys, json the last:
-    # a document with both could be checked as one and loaded as another.
-    json.loads(text, object_pairs_hook=lambda pairs: _unique(pairs, tally))
+    # A key given twice is refused by parse_json: the loader's parser takes the
+    # first of two equal keys, json the last, so such a document could be
+    # checked as one and loaded as another.
     return doc
-
-
-def _unique(pairs: list[tuple[str, Any]], tally: Tally) -> dict[str, Any]:
-    seen: set[str] = set()
-    for key, _ in pairs:
-        if key in seen:
-            raise tally.error(f"the glTF JSON names the key {key!r} twice in one object")
-        seen.add(key)
-    return dict(pairs)
 
 
 class _Gltf:
